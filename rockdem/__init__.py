@@ -38,13 +38,16 @@ from rockdem.scene import (  # noqa: E402
 )
 
 
-def run(scene, out=None, progress=None):
-    """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`."""
+def run(scene, out=None, progress=None, resume=False):
+    """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`.
+
+    ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``).
+    """
     from rockdem.runner import run as _run
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    return _run(scene, out=out, progress=progress)
+    return _run(scene, out=out, progress=progress, resume=resume)
 
 
 __all__ = [

@@ -155,7 +155,11 @@ class JointLaw:
                 )
         out: dict[str, float] = {}
         for p in self.params:
-            if p.name in values:
+            if p.optional and p.name in values and values[p.name] is None:
+                # None is how a validated table records an optional key that was not given:
+                # validating a validated table again (dataclasses.replace) must be a no-op.
+                out[p.name] = None
+            elif p.name in values:
                 out[p.name] = p.check(values[p.name], where)
             elif p.default is None and not p.optional:
                 raise SceneError(
