@@ -267,8 +267,8 @@ def placement(trials: list[Trial], default: Trial) -> tuple[str, bool]:
         f"{'on the front' if on_front else 'dominated'}; knee = {k.solver} {k.setting}"
         f" {k.value:g} (error {k.error:.2e}, {k.wall:.3f} s); default error"
         f" {default.error:.2e} at {default.wall:.3f} s"
-        f" = {default.wall / k.wall:.2f} × the knee's time, {default.error / max(k.error, 1e-16):.2g}"
-        " × its error"
+        f" = {default.wall / k.wall:.2f} × the knee's time,"
+        f" {default.error / max(k.error, 1e-16):.2g} × its error"
     )
     return text, badly
 
