@@ -46,10 +46,10 @@ def test_topple_reference_conserves_energy():
 @pytest.mark.parametrize("method", ["dem", "dda"])
 def test_toppling_column_follows_rigid_rotation(method):
     """A column on its corner with a sharp corner (d = 0.5 mm) turns as the rigid solution:
-    the rotation at the reference time is within 1 % of 30° (measured: DEM +0.59 %,
+    the rotation at the reference time is within 1 % of 30° (measured: DEM +0.60 %,
     DDA +0.80 %)."""
     t_ref = tradeoff.topple_reference()
-    scene = tradeoff._with(tradeoff.topple_scene(method, t_ref), contact={"rounding": 5e-4})
+    scene = tradeoff.topple_scene(method, t_ref, contact={"rounding": 5e-4})
     res = rockdem.run(scene, progress=False)
     assert res.summary["status"] == "completed"
     assert tradeoff.topple_measure(res) == pytest.approx(tradeoff.TOP_TARGET, rel=0.01)

@@ -164,11 +164,25 @@ def n1_measure(res) -> float:
     return float(dc.relative_slide(res, along)[-1])
 
 
-def topple_scene(method: str, t_end: float):
+def topple_scene(method: str, t_end: float, **over):
+    """The topple scene with ``over`` applied (see :func:`_with`), the column lifted so that its
+    *rounded* corner just touches the base: a rounded corner is the sharp one moved inward, and
+    starting it inside the base would kick the column (an initial overlap of ~½ d)."""
+    from dataclasses import replace
+
+    from rockdem.geometry.polygon import erode_convex_polygon
+    from rockdem.model import build_model
+
     blocks, _ = topple_blocks()
-    return dc.scene(
+    scene = dc.scene(
         blocks, friction=TOP_PHI, duration=t_end, interval=t_end, method=method, name="topple"
     )
+    scene = _with(scene, **over)
+    d = build_model(scene).contact.rounding
+    column = np.asarray(blocks[1].vertices)
+    lift = d - float(erode_convex_polygon(column, d)[:, 1].min())
+    lifted = replace(blocks[1], vertices=(column + [0.0, lift]).tolist())
+    return replace(scene, blocks=[blocks[0], lifted])
 
 
 def topple_measure(res) -> float:
@@ -203,15 +217,15 @@ def sweeps(quick: bool) -> dict[str, list[tuple[str, str, float, bool, dict]]]:
 def run_case(case: str, quick: bool) -> list[Trial]:
     t_ref = topple_reference()
     builders = {
-        "V1 30/20": (v1_scene, v1_measure, V1_EXPECTED),
-        "V3 N1": (n1_scene, n1_measure, N1_EXPECTED),
-        "topple": (lambda m: topple_scene(m, t_ref), topple_measure, TOP_TARGET),
+        "V1 30/20": (lambda m, o: _with(v1_scene(m), **o), v1_measure, V1_EXPECTED),
+        "V3 N1": (lambda m, o: _with(n1_scene(m), **o), n1_measure, N1_EXPECTED),
+        "topple": (lambda m, o: topple_scene(m, t_ref, **o), topple_measure, TOP_TARGET),
     }
     build, measure, expected = builders[case]
     trials = []
     for method, runs in sweeps(quick).items():
         for solver, setting, value, default, over in runs:
-            scene = _with(build(method), **over)
+            scene = build(method, over)
             try:
                 res, wall = _timed(scene)
                 obtained = measure(res)
