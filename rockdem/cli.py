@@ -45,6 +45,11 @@ def _print_summary(s: dict) -> None:
         f"  energy residual = {e['residual']:.4g} J/m ({e['relative_residual']:.3g} of the "
         f"largest term)"
     )
+    acc = s.get("accuracy")
+    if acc:
+        print(f"  accuracy: {acc['verdict']}")
+        for note in acc["notes"]:
+            print(f"    {note}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rockdem.accuracy import assess as assess_accuracy
 from rockdem import __version__
 from rockdem.errors import RockdemError
 from rockdem.model import build_model
@@ -417,6 +418,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         },
         "warnings": model.warnings,
     }
+    summary["accuracy"] = assess_accuracy(summary)
     contact_updates = summary.get("contact_updates", 0)
     execution = {
         "wall_time_s": wallclock.perf_counter() - wall0,
