@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rockdem.accuracy import assess as assess_accuracy
 from rockdem import __version__
+from rockdem.accuracy import assess as assess_accuracy
 from rockdem.errors import RockdemError
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
