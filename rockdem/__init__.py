@@ -24,6 +24,7 @@ from rockdem.errors import RockdemError, SceneError, SolverError, UnstableRunErr
 from rockdem.io.scene_toml import load_scene, scene_from_dict  # noqa: E402
 from rockdem.scene import (  # noqa: E402
     Block,
+    Bolt,
     Contact,
     Damping,
     Domain,
@@ -34,7 +35,9 @@ from rockdem.scene import (  # noqa: E402
     Output,
     Scene,
     SceneInfo,
+    Seismic,
     Solver,
+    Water,
 )
 
 
@@ -49,6 +52,7 @@ def run(scene, out=None, progress=None):
 
 __all__ = [
     "Block",
+    "Bolt",
     "Contact",
     "Damping",
     "Domain",
@@ -61,9 +65,11 @@ __all__ = [
     "Scene",
     "SceneError",
     "SceneInfo",
+    "Seismic",
     "Solver",
     "SolverError",
     "UnstableRunError",
+    "Water",
     "load_scene",
     "run",
     "scene_from_dict",

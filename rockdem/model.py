@@ -93,6 +93,10 @@ class Model:
     bonds: object = None
     #: rockdem.solvers.rbsm_bonds.LoadTables of the [[load]] tables (None without [[load]]).
     loads: object = None
+    #: The scene's [water] table (rockdem.scene.Water; None: no water).
+    water: object = None
+    #: rockdem.physics.bolts.BoltTable of the [[bolt]] tables (None without bolts).
+    bolts: object = None
 
     @property
     def max_stiffness(self) -> float:
@@ -115,7 +119,25 @@ def _geometries(scene: Scene) -> tuple[list[BlockGeometry], list[str], list[int]
         lines = []
         for s in scene.jointsets:
             where = f"[[jointset]] '{s.name or s.joint}'"
-            if s.spacing is None:
+            if not s.is_persistent_regular:
+                from rockdem.geometry.cutting import jointset_traces
+
+                try:
+                    lines += jointset_traces(
+                        d.vertices,
+                        s.angle,
+                        s.spacing,
+                        s.origin,
+                        joint_index[s.joint],
+                        trace_length=s.trace_length,
+                        gap=s.gap,
+                        spacing_scatter=s.spacing_scatter,
+                        angle_scatter=s.angle_scatter,
+                        seed=s.seed,
+                    )
+                except ValueError as err:
+                    raise SceneError(str(err), where) from None
+            elif s.spacing is None:
                 from rockdem.geometry.cutting import JointLine
 
                 lines.append(JointLine(point=s.origin, angle=s.angle, joint=joint_index[s.joint]))
@@ -276,8 +298,18 @@ def _build_model(scene: Scene) -> Model:
     margin = scene.contact.margin or 0.1 * median_radius
     tolerance = scene.contact.tolerance or rounding
     gravity = None if scene.scene.gravity is None else np.asarray(scene.scene.gravity, float)
+    if gravity is not None and scene.seismic is not None:
+        # Pseudo-static coefficients: g_eff = gravity + |gravity| (kh, kv).
+        gravity = gravity + float(np.hypot(*gravity)) * np.array(
+            [scene.seismic.kh, scene.seismic.kv]
+        )
     if gravity is not None and not np.any(gravity):
         gravity = None
+    bolts = None
+    if scene.bolts:
+        from rockdem.physics.bolts import build_bolts
+
+        bolts = build_bolts(scene, blocks)
     return Model(
         scene=scene,
         blocks=blocks,
@@ -291,6 +323,8 @@ def _build_model(scene: Scene) -> Model:
         gravity=gravity,
         contact=ContactSettings(rounding, margin, tolerance, scene.contact.max_initial_overlap),
         warnings=messages,
+        water=scene.water,
+        bolts=bolts,
         **_rbsm_tables(scene, blocks, n_plain, mesh_sites, material_names),
     )
 
@@ -327,7 +361,8 @@ def critical_time_step(model: Model) -> float:
     b = model.blocks
     k = model.max_stiffness
     free = b.kind == FREE
-    if not np.any(free) or k <= 0.0:
+    has_bolts = model.bolts is not None and len(model.bolts.names) > 0
+    if not np.any(free) or (k <= 0.0 and not has_bolts):
         return math.inf
     m = b.mass[free]
     inertia = b.inertia[free]
@@ -335,7 +370,15 @@ def critical_time_step(model: Model) -> float:
     s2 = math.sqrt(2.0)
     lam_x = 2.0 * s2 * k * (s2 * b.perimeter[free] / m + coupling)
     lam_t = 2.0 * s2 * k * (s2 * coupling + b.perimeter_moment[free] / inertia)
-    return float(2.0 / math.sqrt(float(np.max(np.maximum(lam_x, lam_t)))))
+    lam = np.maximum(lam_x, lam_t)
+    if has_bolts:
+        # Bolt springs add their own bound (rockdem.physics.bolts.bolt_eigen_bound).
+        from rockdem.physics.bolts import bolt_eigen_bound
+
+        lam = lam + bolt_eigen_bound(model.bolts, b)[free]
+    if not float(np.max(lam)) > 0.0:
+        return math.inf
+    return float(2.0 / math.sqrt(float(np.max(lam))))
 
 
 __all__ = ["Model", "build_model", "critical_time_step", "NO_JOINT"]

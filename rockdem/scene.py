@@ -242,17 +242,63 @@ class Motion:
 
     acceleration: tuple | None = None
     velocity: tuple | None = None
+    record: str | None = None
+    unit: str | None = None
+    direction: tuple[float, float] = (1.0, 0.0)
+    g: float = 9.81
     where: str = field(default="motion", repr=False, compare=False)
 
     def __post_init__(self):
+        if self.record is not None:
+            self._read_record()
+        else:
+            for key, default in (("unit", None), ("direction", (1.0, 0.0)), ("g", 9.81)):
+                if getattr(self, key) != default:
+                    raise SceneError(
+                        f"key '{key}' = {_show(getattr(self, key))} belongs to a 'record'; "
+                        "remove it",
+                        self.where,
+                    )
         if (self.acceleration is None) == (self.velocity is None):
             raise SceneError(
-                "motion needs exactly one of 'acceleration' or 'velocity' tables", self.where
+                "motion needs exactly one of 'acceleration', 'velocity' or 'record'", self.where
             )
         if self.acceleration is not None:
             self.acceleration = _table_rows(self.acceleration, "acceleration", self.where, 3)
         else:
             self.velocity = _table_rows(self.velocity, "velocity", self.where, 3)
+
+    def _read_record(self) -> None:
+        """``record = "file.csv"``: a base acceleration record (docs/scene-format.md)."""
+        from rockdem.physics.records import read_record_csv
+
+        if self.acceleration is not None or self.velocity is not None:
+            raise SceneError(
+                "give one of 'record', 'acceleration' or 'velocity', not several", self.where
+            )
+        path = _string(self.record, "record", self.where)
+        if self.unit is None:
+            raise SceneError(
+                "key 'record' needs 'unit' = \"g\" or \"m/s2\" (a record in g read as m/s² "
+                "is 10 times off)",
+                self.where,
+            )
+        self.g = _number(self.g, "g", self.where, positive=True, unit="m/s²")
+        d = _vector(self.direction, "direction", self.where, 2)
+        norm = math.hypot(*d)
+        if not norm > 0.0:
+            raise SceneError(
+                f"key 'direction' = {list(d)}; expected a non-zero vector [dx, dy]", self.where
+            )
+        self.direction = (d[0] / norm, d[1] / norm) if norm != 1.0 else d
+        t, a = read_record_csv(path, self.unit, self.g, self.where)
+        ux, uy = self.direction
+        # A zero component stays an exact 0.0 (not -0.0), so a record equal to a table gives
+        # bit-identical runs.
+        self.acceleration = tuple(
+            (float(ti), float(ai) * ux if ux != 0.0 else 0.0, float(ai) * uy if uy != 0.0 else 0.0)
+            for ti, ai in zip(t, a, strict=True)
+        )
 
     @property
     def kind(self) -> str:
@@ -362,6 +408,11 @@ class JointSet:
     spacing: float | None = None
     origin: tuple[float, float] = (0.0, 0.0)
     name: str | None = None
+    trace_length: float | None = None
+    gap: float = 0.0
+    spacing_scatter: float = 0.0
+    angle_scatter: float = 0.0
+    seed: int = 0
 
     def __post_init__(self):
         if self.name is not None:
@@ -374,6 +425,165 @@ class JointSet:
         if self.spacing is not None:
             self.spacing = _number(self.spacing, "spacing", where, positive=True, unit="m")
         self.origin = _vector(self.origin, "origin", where, 2, "m")
+        self._check_nonpersistent(where)
+
+    def _check_nonpersistent(self, where: str) -> None:
+        """Trace length, rock bridges and seeded scatter (rockdem.geometry.cutting)."""
+        if self.trace_length is not None:
+            self.trace_length = _number(
+                self.trace_length, "trace_length", where, positive=True, unit="m"
+            )
+        self.gap = _number(self.gap, "gap", where, nonneg=True, unit="m")
+        if self.gap > 0.0 and self.trace_length is None:
+            raise SceneError(
+                f"key 'gap' = {self.gap:g} m needs 'trace_length' (the joints are persistent "
+                "without it)",
+                where,
+            )
+        self.spacing_scatter = _number(
+            self.spacing_scatter, "spacing_scatter", where, nonneg=True, unit="m"
+        )
+        if self.spacing_scatter > 0.0 and self.spacing is None:
+            raise SceneError(
+                f"key 'spacing_scatter' = {self.spacing_scatter:g} m needs 'spacing'", where
+            )
+        self.angle_scatter = _number(
+            self.angle_scatter, "angle_scatter", where, nonneg=True, unit="deg"
+        )
+        if self.angle_scatter > 45.0:
+            raise SceneError(
+                f"key 'angle_scatter' = {self.angle_scatter:g} deg; expected 0 … 45 (standard "
+                "deviation of each joint's angle)",
+                where,
+            )
+        seed = int(self.seed) if isinstance(self.seed, np.integer) else self.seed
+        if type(seed) is not int or seed < 0:
+            raise SceneError(f"key 'seed' = {_show(self.seed)}; expected an integer >= 0", where)
+        self.seed = seed
+
+    @property
+    def is_persistent_regular(self) -> bool:
+        """True when the set is the plain persistent, evenly spaced family (no randomness)."""
+        return (
+            self.trace_length is None and self.spacing_scatter == 0.0 and self.angle_scatter == 0.0
+        )
+
+
+# --------------------------------------------------------------------------- slope loads
+@dataclass
+class Water:
+    """``[water]``: a static phreatic surface z_w(x) giving hydrostatic pressure on block faces.
+
+    ``surface = [[x, z], ...]`` (m; x strictly increasing; z_w is constant beyond the first and
+    last points) and ``unit_weight`` γw (N/m³, default 9810). The pressure on every face of a
+    free block is p = γw max(0, z_w(x) − z) (Pa), z the vertical coordinate (y); see
+    :mod:`rockdem.physics.water`.
+    """
+
+    surface: tuple
+    unit_weight: float = 9810.0
+
+    def __post_init__(self):
+        where = "[water]"
+        seq = _sequence(self.surface)
+        if seq is None or len(seq) < 2:
+            raise SceneError(
+                f"key 'surface' must be a list of at least 2 [x, z] points (m), got "
+                f"{_show(self.surface)}",
+                where,
+            )
+        self.surface = tuple(
+            _vector(p, f"surface[{k}]", where, 2, "m") for k, p in enumerate(seq)
+        )
+        for k in range(1, len(self.surface)):
+            if not self.surface[k][0] > self.surface[k - 1][0]:
+                raise SceneError(
+                    f"key 'surface[{k}]': x = {self.surface[k][0]:g} m is not after the previous "
+                    f"point's {self.surface[k - 1][0]:g} m; x must be strictly increasing",
+                    where,
+                )
+        self.unit_weight = _number(self.unit_weight, "unit_weight", where, positive=True, unit="N/m³")
+
+
+@dataclass
+class Bolt:
+    """``[[bolt]]``: a rock bolt from point ``a`` (in block ``blocks[0]``) to point ``b`` (in
+    ``blocks[1]``), both ends following their blocks (:mod:`rockdem.physics.bolts`).
+
+    Per bolt: axial ``stiffness`` and ``shear_stiffness`` (N/m), axial ``yield_force`` (N,
+    elastic–perfectly plastic in tension and compression, default inf), ``pretension`` (N,
+    default 0, at most the yield force) and the out-of-plane ``spacing`` (m, default 1): the 2D
+    model (per metre of thickness) carries force / spacing. ``blocks`` may be omitted: each end
+    then belongs to the block whose outline contains it.
+    """
+
+    name: str
+    a: tuple[float, float]
+    b: tuple[float, float]
+    stiffness: float
+    blocks: tuple[str, str] | None = None
+    shear_stiffness: float = 0.0
+    yield_force: float = math.inf
+    pretension: float = 0.0
+    spacing: float = 1.0
+
+    def __post_init__(self):
+        self.name = _name(self.name, "name", "[[bolt]]")
+        where = f"[[bolt]] '{self.name}'"
+        self.a = _vector(self.a, "a", where, 2, "m")
+        self.b = _vector(self.b, "b", where, 2, "m")
+        if self.a == self.b:
+            raise SceneError(f"keys 'a' and 'b' are the same point {list(self.a)}", where)
+        if self.blocks is not None:
+            seq = _sequence(self.blocks)
+            if seq is None or len(seq) != 2:
+                raise SceneError(
+                    f"key 'blocks' must be [block_a, block_b], got {_show(self.blocks)}", where
+                )
+            self.blocks = tuple(_name(v, f"blocks[{k}]", where) for k, v in enumerate(seq))
+            if self.blocks[0] == self.blocks[1]:
+                raise SceneError(
+                    f"key 'blocks' = {list(self.blocks)}: a bolt joins two different blocks",
+                    where,
+                )
+        self.stiffness = _number(self.stiffness, "stiffness", where, positive=True, unit="N/m")
+        self.shear_stiffness = _number(
+            self.shear_stiffness, "shear_stiffness", where, nonneg=True, unit="N/m"
+        )
+        self.yield_force = _strength(self.yield_force, "yield_force", where)
+        if self.yield_force <= 0.0:
+            raise SceneError(f"key 'yield_force' = {self.yield_force:g} N; expected > 0", where)
+        self.pretension = _number(self.pretension, "pretension", where, nonneg=True, unit="N")
+        if self.pretension > self.yield_force:
+            raise SceneError(
+                f"key 'pretension' = {self.pretension:g} N is above 'yield_force' = "
+                f"{self.yield_force:g} N",
+                where,
+            )
+        self.spacing = _number(self.spacing, "spacing", where, positive=True, unit="m")
+
+
+@dataclass
+class Seismic:
+    """``[seismic]``: pseudo-static coefficients (fractions of g = |[scene] gravity|).
+
+    ``kh``: horizontal body force kh·g per unit mass toward +x (negative: toward −x);
+    ``kv``: vertical body force kv·g per unit mass, positive **upward** (reduces the weight).
+    They are added to the gravity vector: g_eff = gravity + g (kh, kv).
+    """
+
+    kh: float = 0.0
+    kv: float = 0.0
+
+    def __post_init__(self):
+        where = "[seismic]"
+        for key in ("kh", "kv"):
+            v = _number(getattr(self, key), key, where)
+            if abs(v) > 2.0:
+                raise SceneError(
+                    f"key '{key}' = {v:g}; expected a fraction of g, |{key}| <= 2", where
+                )
+            setattr(self, key, v)
 
 
 # --------------------------------------------------------------------------- RBSM tables
@@ -841,6 +1051,7 @@ _PARTS = {
     "meshes": (Mesh, True),
     "bonds": (Bond, True),
     "loads": (Load, True),
+    "bolts": (Bolt, True),
 }
 
 
@@ -863,6 +1074,9 @@ class Scene:
     meshes: list[Mesh] = field(default_factory=list)
     bonds: list[Bond] = field(default_factory=list)
     loads: list[Load] = field(default_factory=list)
+    water: Water | None = None
+    bolts: list[Bolt] = field(default_factory=list)
+    seismic: Seismic | None = None
 
     def validate(self) -> Scene:
         """Check types, names, cross references and output counts; return self."""
@@ -957,7 +1171,36 @@ class Scene:
                 "[[joint]]",
             )
         _validate_rbsm_tables(self, materials)
+        _validate_slope_loads(self)
         _check_output_counts(self.solver.duration, self.output)
+
+
+def _validate_slope_loads(scene: Scene) -> None:
+    """[water], [[bolt]] and [seismic]: types, names, gravity and solver support."""
+    for attr, cls in (("water", Water), ("seismic", Seismic)):
+        value = getattr(scene, attr)
+        if value is not None and not isinstance(value, cls):
+            raise SceneError(f"Scene.{attr} must be a {cls.__name__} or None, got {value!r}")
+    _unique([b.name for b in scene.bolts], "[[bolt]]", "bolt")
+    g = scene.scene.gravity
+    if scene.water is not None and (g is None or g[0] != 0.0 or not g[1] < 0.0):
+        raise SceneError(
+            f"[water] needs [scene] gravity = [0.0, -g] (vertical = y); gravity is "
+            f"{list(g) if g is not None else 'not declared'}",
+            "[water]",
+        )
+    if scene.seismic is not None and (g is None or not any(g)):
+        raise SceneError(
+            "[seismic] coefficients are fractions of g: declare [scene] gravity", "[seismic]"
+        )
+    method = scene.solver.method
+    for present, table in ((scene.water is not None, "[water]"), (bool(scene.bolts), "[[bolt]]")):
+        if present and method != "dem":
+            raise SceneError(
+                f"{table} is applied by the explicit DEM solver only (method = 'dem'); the "
+                f"'{method}' solver cannot apply these configuration-dependent loads yet",
+                table,
+            )
 
 
 def _validate_rbsm_tables(scene: Scene, materials: set) -> None:

@@ -1,9 +1,21 @@
-"""Cutting a 2D domain into blocks by persistent joint lines.
+"""Cutting a 2D domain into blocks by joint lines and joint traces.
 
 A joint set in a 2D section is a family of parallel, persistent (infinite) lines. The domain is
 cut by all lines at once; every resulting face becomes a block, and each block edge that lies on
 a joint line is tagged with that line's joint id (see :mod:`rockdem.geometry.polygon` for the
 tag convention).
+
+Non-persistent joints (:func:`jointset_traces`): each line of a set is broken into traces of
+length ``trace_length`` separated by rock bridges of length ``gap``, with a random phase per line;
+spacings and angles may scatter about their means (seeded, reproducible). A trace is a finite
+segment (:attr:`JointLine.extent`). **Geometry rule:** a trace cuts only where it separates
+rock completely — where it runs, alone or together with other traces, from one side of a block
+to the other. A trace, or the end part of one, that stops inside intact rock (at a rock bridge)
+does not cut: the block stays whole and that dangling part of the joint is not represented
+(the rock bridge keeps the block intact). The faces are exactly those of the polygonization of
+the noded domain boundary and traces, dangles discarded, so every block is a simple polygon
+(split into convex pieces later, like any block) and the result does not depend on the order of
+the traces.
 
 This module imports only numpy, shapely and :mod:`rockdem.errors` (via ``polygon``).
 """
@@ -66,6 +78,9 @@ class JointLine:
     point: tuple[float, float]
     angle: float
     joint: int
+    #: (t0, t1): a finite trace from point + t0·direction to point + t1·direction (m, t0 < t1);
+    #: None: the persistent (infinite) line.
+    extent: tuple[float, float] | None = None
 
     def __post_init__(self):
         # Normalise so that equal lines compare and hash equal regardless of the input types
@@ -87,6 +102,11 @@ class JointLine:
         object.__setattr__(self, "point", (px, py))
         object.__setattr__(self, "angle", angle)
         object.__setattr__(self, "joint", int(self.joint))
+        if self.extent is not None:
+            t0, t1 = (float(t) for t in self.extent)
+            if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+                raise ValueError(f"JointLine.extent is {self.extent!r}; expected (t0 < t1) in m")
+            object.__setattr__(self, "extent", (t0, t1))
 
     @property
     def direction(self) -> np.ndarray:
@@ -165,6 +185,148 @@ def jointset_lines(domain_vertices, angle, spacing, origin, joint) -> list[Joint
     return lines
 
 
+def _lognormal_spacings(rng, mean: float, sd: float, n: int) -> np.ndarray:
+    """``n`` spacings, log-normal with the given mean and standard deviation (m; all > 0)."""
+    if sd == 0.0:
+        return np.full(n, mean)
+    s2 = math.log1p((sd / mean) ** 2)
+    return rng.lognormal(math.log(mean) - 0.5 * s2, math.sqrt(s2), n)
+
+
+def jointset_traces(
+    domain_vertices,
+    angle,
+    spacing,
+    origin,
+    joint,
+    *,
+    trace_length=None,
+    gap=0.0,
+    spacing_scatter=0.0,
+    angle_scatter=0.0,
+    seed=0,
+) -> list[JointLine]:
+    """Lines or traces of a joint set with trace length, rock bridges and seeded scatter.
+
+    Offsets along the normal n̂ (direction turned by +90°) from ``origin``: ``k · spacing``
+    (exactly as :func:`jointset_lines`) when ``spacing_scatter`` is 0, else cumulative sums of
+    independent log-normal spacings of mean ``spacing`` and standard deviation
+    ``spacing_scatter`` (always > 0; the line through ``origin`` is kept), drawn outward from
+    ``origin`` — first the lines on the +n̂ side, then those on the −n̂ side — until the domain
+    is crossed. Each line's angle is ``angle + N(0, angle_scatter²)`` (deg), turned about its
+    point on the mean normal through ``origin``. With ``trace_length`` L and ``gap`` G each line
+    becomes traces [φ + j (L + G), φ + j (L + G) + L] along it, φ uniform in [0, L + G) per line;
+    without it, lines stay persistent. ``spacing = None``: one line through ``origin``.
+
+    Random numbers come from ``numpy.random.default_rng(seed)`` in a fixed order (spacings,
+    then angles, then phases), so a seed always gives the same joints for the same domain.
+
+    Parameters
+    ----------
+    domain_vertices : array_like, shape (n, 2)
+        Domain outline, m.
+    angle : float
+        Mean direction, degrees counter-clockwise from +x.
+    spacing : float or None
+        Mean normal spacing, m.
+    origin : array_like, shape (2,)
+        A point on one line of the set, m.
+    joint : int
+        Joint id of every line.
+    trace_length, gap : float, optional
+        Trace length and rock-bridge length along each line, m.
+    spacing_scatter : float, optional
+        Standard deviation of the spacings, m.
+    angle_scatter : float, optional
+        Standard deviation of the angles, degrees.
+    seed : int, optional
+
+    Returns
+    -------
+    list of JointLine
+        Lines (``extent`` None) or traces, ordered by line offset then along each line.
+
+    Raises
+    ------
+    ValueError
+        Non-finite or non-positive values, or more than 100 000 lines or traces.
+    """
+    v = np.asarray(domain_vertices, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
+        raise ValueError(f"domain_vertices has shape {v.shape}; expected (n >= 3, 2)")
+    o = np.asarray(origin, dtype=np.float64)
+    if o.shape != (2,) or not np.isfinite(o).all():
+        raise ValueError(f"joint set origin is {origin!r}; expected a finite point (x, y) in m")
+    for name, value in (("gap", gap), ("spacing_scatter", spacing_scatter)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"joint {name} is {value!r}; expected a finite value >= 0")
+    if not (math.isfinite(angle_scatter) and angle_scatter >= 0.0):
+        raise ValueError(f"joint angle_scatter is {angle_scatter!r}; expected >= 0 degrees")
+    if trace_length is not None and not (math.isfinite(trace_length) and trace_length > 0.0):
+        raise ValueError(f"joint trace_length is {trace_length!r} m; expected > 0")
+    rng = np.random.default_rng(seed)
+    c, s = _direction(angle)
+    normal = np.array([-s, c])
+    if spacing is None:
+        points = [(float(o[0]), float(o[1]))]
+    elif spacing_scatter == 0.0:
+        points = [ln.point for ln in jointset_lines(v, angle, spacing, o, 0)]
+    else:
+        spacing = float(spacing)
+        if not (math.isfinite(spacing) and spacing > 0.0):
+            raise ValueError(f"joint spacing is {spacing!r} m; expected a finite value > 0")
+        ext = (v - o) @ normal
+        tol = _ON_LINE_RTOL * _bbox_diagonal(v)
+        lo, hi = float(ext.min()) + tol, float(ext.max()) - tol
+        sides = []
+        for bound, sign in ((hi, 1.0), (-lo, -1.0)):
+            found, total = [], 0.0
+            while total < bound:
+                if len(found) > _MAX_LINES:
+                    raise ValueError(
+                        f"joint spacing {spacing:.6g} m gives more than {_MAX_LINES} lines "
+                        "(check the units)"
+                    )
+                batch = _lognormal_spacings(rng, spacing, spacing_scatter, 64)
+                for step in batch:
+                    total += float(step)
+                    if total >= bound:
+                        break
+                    found.append(sign * total)
+            sides.append(found)
+        offsets = np.array([*reversed(sides[1]), 0.0, *sides[0]])
+        offsets = offsets[(offsets > lo) & (offsets < hi)]
+        points = [(float(q[0]), float(q[1])) for q in o + offsets[:, None] * normal]
+    n = len(points)
+    angles = angle + (rng.normal(0.0, angle_scatter, n) if angle_scatter > 0 else np.zeros(n))
+    period = None if trace_length is None else float(trace_length) + float(gap)
+    phases = rng.uniform(0.0, period, n) if period is not None else None
+    out: list[JointLine] = []
+    for k, point in enumerate(points):
+        p = np.array(point)
+        a = float(angles[k])
+        if period is None:
+            out.append(JointLine(point=point, angle=a, joint=int(joint)))
+            continue
+        d = np.array(_direction(a))
+        along = (v - p) @ d
+        t_lo, t_hi = float(along.min()), float(along.max())
+        j0 = math.floor((t_lo - phases[k]) / period) - 1
+        j1 = math.ceil((t_hi - phases[k]) / period) + 1
+        if len(out) + (j1 - j0) > _MAX_LINES:
+            raise ValueError(
+                f"trace_length {trace_length:g} m and gap {gap:g} m give more than "
+                f"{_MAX_LINES} traces (check the units)"
+            )
+        for j in range(j0, j1 + 1):
+            t0 = phases[k] + j * period
+            t1 = t0 + float(trace_length)
+            if t1 <= t_lo or t0 >= t_hi:
+                continue
+            out.append(JointLine(point=point, angle=a, joint=int(joint), extent=(t0, t1)))
+    return out
+
+
 def _line_tags(v: np.ndarray, points: np.ndarray, normals: np.ndarray, joints, tol: float):
     """Tag of each edge of ``v`` (m, 2): the joint of the first line both its ends lie on."""
     tags = np.full(len(v), NO_JOINT, dtype=np.int64)
@@ -241,7 +403,11 @@ def cut_domain(
     # from its point, a half-length of (distance to the box centre + box diagonal) is enough.
     centre = 0.5 * (dv.min(axis=0) + dv.max(axis=0))
     segments = []
-    for p, d in zip(points, dirs, strict=True):
+    for line, p, d in zip(lines, points, dirs, strict=True):
+        if line.extent is not None:
+            # A finite trace: polygonize drops the parts that do not close a face (dangles).
+            segments.append(LineString([p + line.extent[0] * d, p + line.extent[1] * d]))
+            continue
         half = float(np.hypot(*(p - centre))) + size
         segments.append(LineString([p - half * d, p + half * d]))
 

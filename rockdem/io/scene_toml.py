@@ -13,6 +13,7 @@ from pathlib import Path
 from rockdem.errors import SceneError
 from rockdem.scene import (
     Block,
+    Bolt,
     Bond,
     Contact,
     Domain,
@@ -24,13 +25,15 @@ from rockdem.scene import (
     Output,
     Scene,
     SceneInfo,
+    Seismic,
     Solver,
+    Water,
     _from_table,
     with_source,
 )
 
-_ARRAY_TABLES = {"material", "joint", "block", "jointset", "mesh", "bond", "load"}
-_TABLES = {"scene", "domain", "contact", "solver", "output"}
+_ARRAY_TABLES = {"material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt"}
+_TABLES = {"scene", "domain", "contact", "solver", "output", "water", "seismic"}
 
 
 def scene_from_dict(data: dict, source: str | None = None) -> Scene:
@@ -73,7 +76,8 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
     ]
     joints = [_joint(t, k) for k, t in enumerate(data.get("joint", []))]
     blocks = [
-        _from_table(Block, t, _named("block", t, k)) for k, t in enumerate(data.get("block", []))
+        _from_table(Block, _resolve_record(t, source), _named("block", t, k))
+        for k, t in enumerate(data.get("block", []))
     ]
     jointsets = [
         _from_table(JointSet, t, _named("jointset", t, k))
@@ -98,7 +102,23 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
         meshes=meshes,
         bonds=bonds,
         loads=loads,
+        water=_from_table(Water, data["water"], "[water]") if "water" in data else None,
+        bolts=[
+            _from_table(Bolt, t, _named("bolt", t, k)) for k, t in enumerate(data.get("bolt", []))
+        ],
+        seismic=_from_table(Seismic, data["seismic"], "[seismic]") if "seismic" in data else None,
     )
+
+
+def _resolve_record(t: dict, source: str | None) -> dict:
+    """A block table whose ``motion.record`` path is made relative to the scene file's folder."""
+    motion = t.get("motion")
+    if not (source and isinstance(motion, dict) and isinstance(motion.get("record"), str)):
+        return t
+    record = Path(motion["record"])
+    if record.is_absolute():
+        return t
+    return {**t, "motion": {**motion, "record": str(Path(source).parent / record)}}
 
 
 def _named(table: str, t: dict, k: int) -> str:

@@ -42,6 +42,7 @@ from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.errors import SceneError, SolverError
 from rockdem.geometry.blocks import FREE
 from rockdem.model import Model, critical_time_step
+from rockdem.physics import loads as L
 from rockdem.solvers import dem_kernels as K
 
 #: Wall-clock length of one compiled chunk when advance() must be able to pause on a deadline
@@ -50,7 +51,10 @@ CHUNK_SECONDS = 0.2
 #: Layout version of checkpoint_state(); restore_state() refuses other versions.
 STATE_VERSION = 1
 # State arrays whose shapes are fixed by the model (restored in place).
-_FIXED_ARRAYS = ("pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg")
+_FIXED_ARRAYS = (
+    "pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg", "lacc",
+    "bolt_state",
+)  # fmt: skip
 
 
 class DemSolver:
@@ -151,6 +155,10 @@ class DemSolver:
         self.bak = np.zeros((3, nb, 3))
         self.acc_bak = np.zeros(K.N_ACC)
         self.diag = np.zeros(K.N_DIAG)
+        # Water and bolt loads (rockdem.physics): dummies with their flags off when absent.
+        self.loads = L.build_load_arrays(model, K.KE_FACTOR)
+        self.lacc = self.loads.lacc
+        self.bolt_state = self.loads.bolt_state
         # The interval being advanced: its end time and the steps still to take (a paused
         # advance() continues with the same Δt, so pausing never changes the results).
         self._target = math.nan
@@ -299,7 +307,7 @@ class DemSolver:
                 *self.buf.arrays(), *self.new.arrays(),
                 self.model.motion.block, self.model.motion.kind, self.model.motion.offsets,
                 self.model.motion.table, self.model.motion.cumulative, self.bak, self.acc_bak,
-                self.diag,
+                self.diag, *self.loads.arrays(),
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
@@ -518,20 +526,65 @@ class DemSolver:
             - self.kinetic0
             - e0
         )
+        residual += self._load_energy(terms)
         scale = max(abs(v) for v in terms.values()) or 1.0
         terms["residual"] = residual
         terms["relative_residual"] = residual / scale
         return terms
 
+    def _load_energy(self, terms: dict) -> float:
+        """Water and bolt terms of the ledger (added to ``terms``); their share of the residual."""
+        la = self.lacc
+        extra = 0.0
+        if self.model.water is not None:
+            terms["water_potential"] = float(la[L.P_WATER] - la[L.P_WATER0])
+            extra += terms["water_potential"]
+        if self.model.bolts is not None:
+            terms["bolt_elastic"] = float(la[L.P_BOLT_ELASTIC])
+            terms["bolt_plastic_dissipated"] = float(la[L.P_BOLT_PLASTIC])
+            terms["initial_bolt_elastic"] = float(la[L.P_BOLT_ELASTIC0])
+            extra += terms["bolt_elastic"] + terms["bolt_plastic_dissipated"]
+            extra -= terms["initial_bolt_elastic"]
+        return extra
+
     def state_columns(self) -> dict:
-        """Current history columns (one value per block)."""
-        return {
+        """Current history columns (one value per block).
+
+        With bolts, one column ``bolt_force:<name>`` per bolt: its axial force (N per bolt,
+        tension > 0; the same value in every block's row) as evaluated in the last step.
+        """
+        cols = {
             "x": self.pos[:, 0].copy(),
             "y": self.pos[:, 1].copy(),
             "rotation": self.pos[:, 2].copy(),
             "vx": self.vmid[:, 0].copy(),
             "vy": self.vmid[:, 1].copy(),
             "omega": self.vmid[:, 2].copy(),
+        }
+        bolts = self.model.bolts
+        if bolts is not None:
+            from rockdem.physics.bolts import BS_N
+
+            nb = self.model.blocks.n_blocks
+            for i, name in enumerate(bolts.names):
+                force = float(self.bolt_state[i, BS_N]) * float(bolts.spacing[i])
+                cols[f"bolt_force:{name}"] = np.full(nb, force)
+        return cols
+
+    def bolt_forces(self) -> dict:
+        """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
+        from rockdem.physics.bolts import BS_DP, BS_N, BS_S
+
+        bolts = self.model.bolts
+        if bolts is None:
+            return {}
+        return {
+            name: {
+                "axial_force": float(self.bolt_state[i, BS_N] * bolts.spacing[i]),
+                "shear_force": float(self.bolt_state[i, BS_S] * bolts.spacing[i]),
+                "plastic_elongation": float(self.bolt_state[i, BS_DP]),
+            }
+            for i, name in enumerate(bolts.names)
         }
 
     def contacts(self) -> dict:
@@ -565,4 +618,5 @@ class DemSolver:
             "max_overlap_to_size": float(self.acc[K.A_MAX_OVL_SIZE]),
             "max_overlap_to_length": float(self.acc[K.A_MAX_OVL_LEN]),
             "unbalanced_ratio": float(self.acc[K.A_RATIO]),
+            **({"bolts": self.bolt_forces()} if self.model.bolts is not None else {}),
         }

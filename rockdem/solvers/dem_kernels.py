@@ -62,6 +62,7 @@ from rockdem.contact.layout import (
 )
 from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.laws.dispatch import elastic_energy_density, update_traction
+from rockdem.physics.loads import P_SOURCE, apply_loads
 
 # Status codes returned by run_chunk.
 OK = 0
@@ -549,12 +550,21 @@ def run_chunk(
     bak,
     acc_bak,
     diag,
+    lcfg,
+    lacc,
+    outline_offsets,
+    outline_body,
+    surface,
+    bolt_blocks,
+    bolt_par,
+    bolt_state,
 ):
     """Run up to ``n_steps`` explicit steps; stop early on an event.
 
     ``bak`` (3, n_blocks, 3) and ``acc_bak`` (N_ACC,) are scratch: the state at the start of the
     current step, restored when the step fails a check. ``diag`` (N_DIAG,) receives the
-    offending value and its limit of a failed check.
+    offending value and its limit of a failed check. ``lcfg`` … ``bolt_state``: water and bolt
+    loads (:class:`rockdem.physics.loads.LoadArrays`; flag-gated, no cost when absent).
 
     Returns
     -------
@@ -632,6 +642,10 @@ def run_chunk(
             kind,
             cfg[C_NORMAL_DAMPING],
         )
+        apply_loads(
+            isim[I_STEP], pos, kind, radius, frc, lcfg, lacc, outline_offsets, outline_body,
+            surface, bolt_blocks, bolt_par, bolt_state,
+        )  # fmt: skip
         if bad != -1:
             c = bad if bad >= 0 else -2 - bad
             _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
@@ -676,7 +690,7 @@ def run_chunk(
             isim[I_BAD] = bad
             isim[I_BAD2] = -1
             return UNSTABLE_NAN, swapped
-        limit = _energy_bound(acc, cfg)
+        limit = _energy_bound(acc, cfg) + lacc[P_SOURCE]
         if not (acc[A_KINETIC] <= limit):
             b, _e = _most_kinetic(vel, mass3, kind)
             ke = acc[A_KINETIC]
