@@ -573,16 +573,19 @@ class DemSolver:
 
     def bolt_forces(self) -> dict:
         """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
-        from rockdem.physics.bolts import BS_DP, BS_N, BS_S
+        from rockdem.physics.bolts import BS_DP, BS_DP_TRIAL, BS_N, BS_S, BS_STEP
 
         bolts = self.model.bolts
         if bolts is None:
             return {}
+        st = self.bolt_state
+        # The last completed step's trial state is the current one (committed at the next step).
+        current = np.where(st[:, BS_STEP] == self.steps - 1, st[:, BS_DP_TRIAL], st[:, BS_DP])
         return {
             name: {
-                "axial_force": float(self.bolt_state[i, BS_N] * bolts.spacing[i]),
-                "shear_force": float(self.bolt_state[i, BS_S] * bolts.spacing[i]),
-                "plastic_elongation": float(self.bolt_state[i, BS_DP]),
+                "axial_force": float(st[i, BS_N] * bolts.spacing[i]),
+                "shear_force": float(st[i, BS_S] * bolts.spacing[i]),
+                "plastic_elongation": float(current[i]),
             }
             for i, name in enumerate(bolts.names)
         }
