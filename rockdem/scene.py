@@ -492,9 +492,7 @@ class Water:
                 f"{_show(self.surface)}",
                 where,
             )
-        self.surface = tuple(
-            _vector(p, f"surface[{k}]", where, 2, "m") for k, p in enumerate(seq)
-        )
+        self.surface = tuple(_vector(p, f"surface[{k}]", where, 2, "m") for k, p in enumerate(seq))
         for k in range(1, len(self.surface)):
             if not self.surface[k][0] > self.surface[k - 1][0]:
                 raise SceneError(
@@ -502,7 +500,9 @@ class Water:
                     f"point's {self.surface[k - 1][0]:g} m; x must be strictly increasing",
                     where,
                 )
-        self.unit_weight = _number(self.unit_weight, "unit_weight", where, positive=True, unit="N/m³")
+        self.unit_weight = _number(
+            self.unit_weight, "unit_weight", where, positive=True, unit="N/m³"
+        )
 
 
 @dataclass

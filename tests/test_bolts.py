@@ -175,7 +175,11 @@ def test_bolt_found_by_point_and_scene_errors(tmp_path):
     with pytest.raises(SceneError, match="lies outside block 'slab'"):
         build_model(
             incline_scene(
-                [rockdem.Bolt(name="B", a=(5.0, 0.5), b=B_POINT, blocks=("slab", "base"), stiffness=1)]
+                [
+                    rockdem.Bolt(
+                        name="B", a=(5.0, 0.5), b=B_POINT, blocks=("slab", "base"), stiffness=1
+                    )
+                ]
             )
         )
     with pytest.raises(SceneError, match="above 'yield_force'"):

@@ -53,9 +53,7 @@ def v2_scene(zw, friction=30.0, duration=0.2, water=True):
         output=rockdem.Output(
             interval=duration / 4, figure=False, contacts=False, checkpoint="none"
         ),
-        water=rockdem.Water(surface=[[0.0, 0.0], [xc, zb + zw]], unit_weight=GW)
-        if water
-        else None,
+        water=rockdem.Water(surface=[[0.0, 0.0], [xc, zb + zw]], unit_weight=GW) if water else None,
     )
 
 
@@ -87,6 +85,7 @@ def test_hoek_bray_uplift_and_crack_force_from_the_step_kernel(zw):
     pv = np.array(CRACK_BOTTOM) + np.array([0.0, zw / 3.0])
     fu = np.array([-U * math.sin(psi), U * math.cos(psi)])
     fv = np.array([-V, 0.0])
+
     def cross(r, f):
         return r[0] * f[1] - r[1] * f[0]
 
@@ -215,7 +214,9 @@ def test_water_scene_keys_are_strict_and_documented_errors():
     ok = scene_from_dict({**base, "water": {"surface": [[0.0, 1.0], [2.0, 1.5]]}}, "s.toml")
     assert ok.water.unit_weight == 9810.0
     with pytest.raises(SceneError, match=r"s.toml: \[water\]: unknown key 'unit_wieght'"):
-        scene_from_dict({**base, "water": {"surface": [[0, 1], [2, 1]], "unit_wieght": 1}}, "s.toml")
+        scene_from_dict(
+            {**base, "water": {"surface": [[0, 1], [2, 1]], "unit_wieght": 1}}, "s.toml"
+        )
     with pytest.raises(SceneError, match="strictly increasing"):
         scene_from_dict({**base, "water": {"surface": [[0, 1], [0, 2]]}}, "s.toml")
     with pytest.raises(SceneError, match=r"gravity = \[0.0, -g\]"):
@@ -237,3 +238,27 @@ def test_no_water_means_no_water_terms():
     r = rockdem.run(s)
     assert "water_potential" not in r.summary["energy"]
     assert DemSolver(build_model(s)).loads.lcfg[L.L_HAS_WATER] == 0.0
+
+
+def test_v2_toml_example_applies_hoek_bray_u_v_and_t(tmp_path):
+    """tests/data/v2_wet_bolted.toml (the example given to the strength-reduction cases): at
+    t = 0 the step kernel applies U, V and the bolt force T = 1000 kN/m at 36° from the plane's
+    normal, i.e. the loads of Hoek & Bray's formula, exactly."""
+    from pathlib import Path
+
+    from rockdem.io.scene_toml import load_scene
+
+    s = load_scene(Path(__file__).parent / "data" / "v2_wet_bolted.toml")
+    solver = DemSolver(build_model(s))
+    frc, lacc = kernel_load(solver)
+    U, V = water_forces(GEO.crack_depth, GEO.plane_length, GW)
+    T = 1.0e6
+    psi, theta_t = math.radians(30.0), math.radians(36.0)
+    normal = np.array([-math.sin(psi), math.cos(psi)])  # out of the plane, into the block
+    up_dip = np.array([math.cos(psi), math.sin(psi)])
+    bolt = T * (-math.cos(theta_t) * normal + math.sin(theta_t) * up_dip)
+    expected = U * normal + np.array([-V, 0.0]) + bolt
+    assert np.allclose(frc[0, :2], expected, rtol=1e-9, atol=1e-9 * U)
+    # Initial bolt energy: T² / (2 k) per metre.
+    # (ℓ(0) − ℓ0 is round-off: anchors are rebuilt from centroid + body offset.)
+    assert math.isclose(lacc[L.P_BOLT_ELASTIC0], T**2 / (2 * 1e9), rel_tol=1e-10)

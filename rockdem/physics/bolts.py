@@ -178,8 +178,13 @@ def _containing_block(point, blocks, where: str, key: str) -> int:
         if poly.covers(p):
             hits.append(k)
     if len(hits) != 1:
-        what = "no block contains it" if not hits else (
-            "it lies on the boundary of blocks " + ", ".join(repr(blocks.names[k]) for k in hits)
+        what = (
+            "no block contains it"
+            if not hits
+            else (
+                "it lies on the boundary of blocks "
+                + ", ".join(repr(blocks.names[k]) for k in hits)
+            )
         )
         raise SceneError(
             f"key '{key}' = {list(point)}: {what}; give 'blocks' = [block_a, block_b] or move "
@@ -213,9 +218,10 @@ def build_bolts(scene, blocks) -> BoltTable:
             ends = []
             for key, name, point in (("a", bolt.blocks[0], bolt.a), ("b", bolt.blocks[1], bolt.b)):
                 if name not in index:
+                    more = " …" if blocks.n_blocks > 8 else ""
                     raise SceneError(
                         f"key 'blocks' names {name!r}, which is not a block of the model "
-                        f"(blocks: {', '.join(blocks.names[:8])}{' …' if blocks.n_blocks > 8 else ''})",
+                        f"(blocks: {', '.join(blocks.names[:8])}{more})",
                         where,
                     )
                 k = index[name]
@@ -270,8 +276,8 @@ def bolt_eigen_bound(table: BoltTable, blocks) -> np.ndarray:
     free block adds k g to its diagonal block, g = 1/m + |r|²/I, and k √(g_a g_b) to the coupling
     with the other block (Gerschgorin); fixed and driven ends have g = 0. Added to the contact
     bound of :func:`rockdem.model.critical_time_step` (Weyl: the eigenvalue of a sum is at most
-    the sum of the eigenvalues). The geometric stiffness N/ℓ of a tensioned bolt is added to k_s (N at most the yield
-    force, or twice the pretension without yield).
+    the sum of the eigenvalues). The geometric stiffness N/ℓ of a tensioned bolt is added to
+    k_s (N at most the yield force, or twice the pretension without yield).
 
     Returns
     -------

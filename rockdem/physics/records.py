@@ -69,8 +69,7 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
         fields = [f.strip() for f in line.split(",")]
         if len(fields) != 2:
             raise SceneError(
-                f"{len(fields)} column(s) in {line!r}; expected 2: time (s), acceleration "
-                f"({unit})",
+                f"{len(fields)} column(s) in {line!r}; expected 2: time (s), acceleration ({unit})",
                 loc,
             )
         numeric = [_is_number(f) for f in fields]
@@ -79,9 +78,7 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
             continue
         if not all(numeric):
             col = "time" if not numeric[0] else "acceleration"
-            raise SceneError(
-                f"{col} value {fields[numeric.index(False)]!r} is not a number", loc
-            )
+            raise SceneError(f"{col} value {fields[numeric.index(False)]!r} is not a number", loc)
         t, a = float(fields[0]), float(fields[1])
         if not (math.isfinite(t) and math.isfinite(a)):
             raise SceneError(f"non-finite value in {line!r}", loc)

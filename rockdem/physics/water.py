@@ -237,10 +237,9 @@ def polygon_water(vertices, surface, unit_weight=9810.0, centre=None):
     order = np.arange(len(v)) if area2 > 0 else np.arange(len(v))[::-1]
     if centre is None:
         cr = x * np.roll(y, -1) - np.roll(x, -1) * y
-        centre = (
-            np.array([np.sum((x + np.roll(x, -1)) * cr), np.sum((y + np.roll(y, -1)) * cr)])
-            / (3.0 * area2)
-        )
+        centre = np.array(
+            [np.sum((x + np.roll(x, -1)) * cr), np.sum((y + np.roll(y, -1)) * cr)]
+        ) / (3.0 * area2)
     cx, cy = (float(c) for c in centre)
     xs = np.ascontiguousarray(sf[:, 0])
     zs = np.ascontiguousarray(sf[:, 1])
