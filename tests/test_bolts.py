@@ -216,3 +216,31 @@ stifness = 1e8
     )
     with pytest.raises(SceneError, match=r"s.toml: \[\[bolt\]\] 'B1': unknown key 'stifness'"):
         load_scene(f)
+
+
+def test_checkpoint_restore_continues_bit_for_bit_with_bolts_and_water():
+    from rockdem.model import build_model
+    from rockdem.solvers.dem import DemSolver
+
+    s = incline_scene(
+        [rockdem.Bolt(name="B1", a=A_POINT, b=B_POINT, stiffness=2e5, yield_force=3000.0)],
+        duration=0.2,
+        friction=5.0,
+        gravity=(0.0, -G),
+    )
+    s.scene = rockdem.SceneInfo(name="w", gravity=(0.0, -G))
+    s.water = rockdem.Water(surface=[[-50.0, 0.6], [50.0, 0.7]])
+    s.blocks[0] = block(
+        "slab", [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]], velocity=(1.0, 0.0)
+    )
+    a = DemSolver(build_model(s))
+    a.advance(0.1)
+    state = a.checkpoint_state()
+    b = DemSolver(build_model(s))
+    b.restore_state(state)
+    a.advance(0.2)
+    b.advance(0.2)
+    assert np.array_equal(a.pos, b.pos)
+    assert np.array_equal(a.bolt_state, b.bolt_state)
+    assert np.array_equal(a.lacc, b.lacc)
+    assert a.bolt_forces()["B1"]["plastic_elongation"] > 0.0
