@@ -261,7 +261,8 @@ class Motion:
                     )
         if (self.acceleration is None) == (self.velocity is None):
             raise SceneError(
-                "motion needs exactly one of 'acceleration', 'velocity' or 'record'", self.where
+                "motion needs exactly one of 'acceleration' or 'velocity' tables, or a 'record'",
+                self.where,
             )
         if self.acceleration is not None:
             self.acceleration = _table_rows(self.acceleration, "acceleration", self.where, 3)
