@@ -262,3 +262,32 @@ def test_v2_toml_example_applies_hoek_bray_u_v_and_t(tmp_path):
     # Initial bolt energy: T² / (2 k) per metre.
     # (ℓ(0) − ℓ0 is round-off: anchors are rebuilt from centroid + body offset.)
     assert math.isclose(lacc[L.P_BOLT_ELASTIC0], T**2 / (2 * 1e9), rel_tol=1e-10)
+
+
+def test_contacts_carry_the_effective_normal_force_at_equilibrium():
+    """V2 block, crack full, φ = 60° (it holds), at quasi-static equilibrium: the sliding-plane
+    contacts carry N' = W cos ψ − U − V sin ψ (effective stress σ' = σ − p) and the crack,
+    pushed open by V, carries nothing."""
+    zw = GEO.crack_depth
+    s = v2_scene(zw, friction=60.0, duration=5.0)
+    s.solver = rockdem.Solver(
+        method="dem",
+        duration=5.0,
+        damping={"kind": "local", "factor": 0.8},
+        mode="quasi-static",
+        unbalanced_ratio=1e-6,
+    )
+    solver = DemSolver(build_model(s))
+    from rockdem.solvers import dem_kernels as K
+
+    assert solver.advance(5.0) == K.EQUILIBRIUM
+    c = solver.contacts()
+    psi = math.radians(30.0)
+    n = np.array([-math.sin(psi), math.cos(psi)])
+    on_plane = np.abs(c["normal"] @ n) > 0.999
+    normal_force = float(np.sum(c["normal_stress"][on_plane] * c["length"][on_plane]))
+    U, V = water_forces(zw, GEO.plane_length, GW)
+    W = GAMMA_ROCK * GEO.area
+    n_eff = W * math.cos(psi) - U - V * math.sin(psi)
+    assert math.isclose(normal_force, n_eff, rel_tol=1e-4), (normal_force, n_eff)
+    assert np.all(c["normal_stress"][~on_plane] == 0.0)
