@@ -131,6 +131,7 @@ def _geometries(scene: Scene) -> tuple[list[BlockGeometry], list[str], list[int]
                         joint_index[s.joint],
                         trace_length=s.trace_length,
                         gap=s.gap,
+                        trace_offset=s.trace_offset,
                         spacing_scatter=s.spacing_scatter,
                         angle_scatter=s.angle_scatter,
                         seed=s.seed,

@@ -411,6 +411,7 @@ class JointSet:
     name: str | None = None
     trace_length: float | None = None
     gap: float = 0.0
+    trace_offset: float | None = None
     spacing_scatter: float = 0.0
     angle_scatter: float = 0.0
     seed: int = 0
@@ -441,6 +442,16 @@ class JointSet:
                 "without it)",
                 where,
             )
+        if self.gap > 0.0 and self.spacing is None:
+            raise SceneError(
+                f"key 'gap' = {self.gap:g} m: without 'spacing' the set is one trace of "
+                "'trace_length' (from 'origin' + 'trace_offset'); remove 'gap'",
+                where,
+            )
+        if self.trace_offset is not None:
+            if self.trace_length is None:
+                raise SceneError("key 'trace_offset' needs 'trace_length'", where)
+            self.trace_offset = _number(self.trace_offset, "trace_offset", where, unit="m")
         self.spacing_scatter = _number(
             self.spacing_scatter, "spacing_scatter", where, nonneg=True, unit="m"
         )

@@ -190,3 +190,58 @@ def test_jointset_key_errors():
         rockdem.JointSet(joint="j1", angle=0.0, spacing=1.0, angle_scatter=60.0)
     with pytest.raises(SceneError, match="seed"):
         rockdem.JointSet(joint="j1", angle=0.0, spacing=1.0, seed=-1)
+
+
+def test_v2_slope_cut_by_a_finite_plane_and_a_finite_crack():
+    """Hoek & Bray's V2 block from a [domain]: the sliding plane is one trace from the toe to
+    (just past) the crack bottom and the crack one trace from (just below) there up through the
+    surface; the rock is not cut anywhere else, and each face carries its own joint (so the
+    crack can be strengthless while the plane's strength is reduced)."""
+    from rockdem.analysis.planar import plane_geometry
+
+    geo = plane_geometry(30.0, 60.0, 30.0, crack_offset=9.0)
+    toe, crack_bottom, crack_top, crest = geo.vertices
+    s = rockdem.Scene(
+        scene=rockdem.SceneInfo(name="v2", gravity=(0.0, -9.81)),
+        materials=[rockdem.Material(name="rock", density=2599.4)],
+        joints=[coulomb(name="plane", friction=30.0), coulomb(name="crack", friction=0.0)],
+        domain=rockdem.Domain(
+            material="rock",
+            vertices=[
+                [-10.0, 0.0],
+                [0.0, 0.0],
+                list(crest),
+                [60.0, 30.0],
+                [60.0, -10.0],
+                [-10.0, -10.0],
+            ],
+            fixed_blocks=("block1",),
+        ),  # fmt: skip
+        jointsets=[
+            # Traces that must meet overshoot by 1 m: the overshoots end in rock (dangles) and
+            # cut nothing, while an exact end point could miss the other trace by round-off.
+            rockdem.JointSet(
+                joint="plane", angle=30.0, origin=(0.0, 0.0), trace_length=geo.plane_length + 1.0
+            ),
+            rockdem.JointSet(
+                joint="crack",
+                angle=90.0,
+                origin=tuple(crack_bottom),
+                trace_offset=-1.0,
+                trace_length=20.0,
+            ),
+        ],
+        solver=rockdem.Solver(method="dem", duration=0.01),
+        output=rockdem.Output(figure=False, contacts=False, checkpoint="none"),
+    )
+    b = build_model(s).blocks
+    assert b.names == ["block1", "block2"]
+    assert math.isclose(b.area[1], geo.area, rel_tol=1e-12)
+    assert math.isclose(b.area[0] + b.area[1], 70.0 * 40.0 - 0.5 * 17.320508075688775 * 30.0
+                        - 30.0 * 10.0, rel_tol=1e-12)  # fmt: skip
+    slide = b.outline_vertices[b.outline_offsets[1] : b.outline_offsets[2]] + b.centroid[1]
+    expected = np.array(geo.vertices)
+    assert all(np.min(np.hypot(*(slide - p).T)) < 1e-9 for p in expected)
+    # Tags of the slide block's pieces: the plane and the crack joints, and free surfaces.
+    tags = set(b.edge_joint[b.vertex_offsets[b.piece_offsets[1]] : b.vertex_offsets[-1]].tolist())
+    assert {0, 1} <= tags

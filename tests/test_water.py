@@ -240,17 +240,22 @@ def test_no_water_means_no_water_terms():
     assert DemSolver(build_model(s)).loads.lcfg[L.L_HAS_WATER] == 0.0
 
 
-def test_v2_toml_example_applies_hoek_bray_u_v_and_t(tmp_path):
-    """tests/data/v2_wet_bolted.toml (the example given to the strength-reduction cases): at
+@pytest.mark.parametrize(
+    ("name", "slide"), [("v2_wet_bolted.toml", "slide"), ("v2_domain_wet_bolted.toml", "block2")]
+)
+def test_v2_toml_example_applies_hoek_bray_u_v_and_t(name, slide):
+    """tests/data/v2_*wet_bolted.toml (the examples given to the strength-reduction cases): at
     t = 0 the step kernel applies U, V and the bolt force T = 1000 kN/m at 36° from the plane's
     normal, i.e. the loads of Hoek & Bray's formula, exactly."""
     from pathlib import Path
 
     from rockdem.io.scene_toml import load_scene
 
-    s = load_scene(Path(__file__).parent / "data" / "v2_wet_bolted.toml")
+    s = load_scene(Path(__file__).parent / "data" / name)
     solver = DemSolver(build_model(s))
+    k = solver.model.blocks.index(slide)
     frc, lacc = kernel_load(solver)
+    frc[0] = frc[k]
     U, V = water_forces(GEO.crack_depth, GEO.plane_length, GW)
     T = 1.0e6
     psi, theta_t = math.radians(30.0), math.radians(36.0)

@@ -202,6 +202,7 @@ def jointset_traces(
     *,
     trace_length=None,
     gap=0.0,
+    trace_offset=None,
     spacing_scatter=0.0,
     angle_scatter=0.0,
     seed=0,
@@ -215,8 +216,12 @@ def jointset_traces(
     ``origin`` — first the lines on the +n̂ side, then those on the −n̂ side — until the domain
     is crossed. Each line's angle is ``angle + N(0, angle_scatter²)`` (deg), turned about its
     point on the mean normal through ``origin``. With ``trace_length`` L and ``gap`` G each line
-    becomes traces [φ + j (L + G), φ + j (L + G) + L] along it, φ uniform in [0, L + G) per line;
-    without it, lines stay persistent. ``spacing = None``: one line through ``origin``.
+    becomes traces [φ + j (L + G), φ + j (L + G) + L] along it (distances from the line's point
+    along its direction, every integer j), φ = ``trace_offset`` when given, else uniform in
+    [0, L + G) per line; without ``trace_length``, lines stay persistent. ``spacing = None``:
+    one line through ``origin``, or with ``trace_length`` one single trace from
+    ``origin + trace_offset · direction`` (default offset 0) of length L (a finite joint, e.g.
+    a tension crack from the sliding plane up to the surface).
 
     Random numbers come from ``numpy.random.default_rng(seed)`` in a fixed order (spacings,
     then angles, then phases), so a seed always gives the same joints for the same domain.
@@ -235,6 +240,8 @@ def jointset_traces(
         Joint id of every line.
     trace_length, gap : float, optional
         Trace length and rock-bridge length along each line, m.
+    trace_offset : float, optional
+        Start of the trace pattern along each line, m (default: random phase).
     spacing_scatter : float, optional
         Standard deviation of the spacings, m.
     angle_scatter : float, optional
@@ -300,13 +307,24 @@ def jointset_traces(
     n = len(points)
     angles = angle + (rng.normal(0.0, angle_scatter, n) if angle_scatter > 0 else np.zeros(n))
     period = None if trace_length is None else float(trace_length) + float(gap)
-    phases = rng.uniform(0.0, period, n) if period is not None else None
+    if period is None:
+        phases = None
+    elif trace_offset is not None or spacing is None:
+        phases = np.full(n, float(trace_offset or 0.0))
+    else:
+        phases = rng.uniform(0.0, period, n)
     out: list[JointLine] = []
     for k, point in enumerate(points):
         p = np.array(point)
         a = float(angles[k])
         if period is None:
             out.append(JointLine(point=point, angle=a, joint=int(joint)))
+            continue
+        if spacing is None:  # one finite joint
+            t0 = float(phases[k])
+            out.append(
+                JointLine(point=point, angle=a, joint=int(joint), extent=(t0, t0 + trace_length))
+            )
             continue
         d = np.array(_direction(a))
         along = (v - p) @ d
