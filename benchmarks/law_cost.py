@@ -131,15 +131,36 @@ def _forces_loop():
     from numba import njit
 
     from rockdem.solvers.dem_kernels import contact_forces
+    from rockdem.solvers.rbsm_dem import no_bonds
+
+    bonds = no_bonds()
 
     @njit
-    def loop(reps, n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd):
+    def loop(
+        reps, n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd, bd
+    ):
         for _ in range(reps):
             contact_forces(
-                n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd, 0.0
+                n,
+                cint,
+                cgeo,
+                chist,
+                cflag,
+                pos,
+                vel,
+                jl,
+                params,
+                dt,
+                size,
+                frc,
+                acc,
+                m3,
+                kd,
+                0.0,
+                bd,
             )
 
-    return loop
+    return lambda *args: loop(*args, bonds)
 
 
 def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dict:

@@ -107,7 +107,7 @@ class _Frames:
             self.contact_entries = [
                 (float(t), f"contacts_{k:04d}.vtu") for k, t in enumerate(times)
             ]
-        for pattern in ("blocks_*.vtu", "contacts_*.vtu"):
+        for pattern in ("blocks_*.vtu", "contacts_*.vtu", "bonds_*.vtu"):
             for p in self.folder.glob(pattern):
                 stem = p.stem.rpartition("_")[2]
                 if stem.isdigit() and int(stem) >= n:
@@ -142,6 +142,15 @@ class _Frames:
         )
         self.entries.append((t, name))
         write_pvd(self.folder / "series.pvd", self.entries)
+        bond_lines = solver.bond_frame() if hasattr(solver, "bond_frame") else None
+        if bond_lines is not None:  # RBSM bonds: line cells, series bonds.pvd (same times)
+            from rockdem.io.vtk import write_line_frame
+
+            write_line_frame(self.folder / f"bonds_{k:04d}.vtu", *bond_lines)
+            write_pvd(
+                self.folder / "bonds.pvd",
+                [(tt, f"bonds_{i:04d}.vtu") for i, (tt, _) in enumerate(self.entries)],
+            )
         if self.contacts:
             c = solver.contacts()
             cname = f"contacts_{k:04d}.vtu"
@@ -451,6 +460,11 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
                 fixed=b.kind == 1,
             )
+        bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None
+        if bond_csv is not None:  # RBSM bonds: final state and breaking time of every bond
+            from rockdem.io.atomic import atomic_write_text
+
+            atomic_write_text(folder / "bonds.csv", bond_csv)
         summary["wall_time_s"] = wallclock.perf_counter() - wall0
         write_summary_json(folder / "summary.json", summary)
     return Result(

@@ -1010,10 +1010,11 @@ def _validate_rbsm_tables(scene: Scene, materials: set) -> None:
                     where,
                 )
     method = scene.solver.method
-    if scene.bonds and method != "rbsm":
+    if scene.bonds and method not in ("rbsm", "dem"):
         raise SceneError(
-            f"[[bond]] tables are used by [solver] method = 'rbsm' only so far (method is "
-            f"{method!r}); remove the bonds or use method = 'rbsm'",
+            f"[[bond]] tables are used by [solver] method = 'rbsm' (static) and 'dem' "
+            f"(dynamic) only; method {method!r} cannot carry bonds (DDA has no bonded "
+            "pairs yet, see docs/rbsm.md); remove the bonds or use method = 'rbsm' or 'dem'",
             f"[[bond]] '{scene.bonds[0].name}'",
         )
     if scene.loads and method != "rbsm":

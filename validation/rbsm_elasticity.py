@@ -43,6 +43,7 @@ from rbsm_common import (  # noqa: E402
     uniaxial_scene,
 )
 
+import rockdem  # noqa: E402
 from rockdem.model import build_model  # noqa: E402
 from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
 
@@ -181,6 +182,52 @@ def bar_wave(n_wave=10, n_cells=100, E=1e9, rho=2500.0, courant=0.1):
     return (2.0 * math.pi / period) / k, c, dt * c / h
 
 
+def bar_wave_dem(n_wave=10, n_cells=100, E=1e9, rho=2500.0, courant=0.1, residual=False):
+    """The same standing wave through the explicit DEM solver (method = "dem", bonds as one
+    more interaction of the step): initial velocity v0 sin(kx), displacement trace of the cell
+    at an antinode; returns (phase speed, √(E/ρ), c Δt/h) and, with ``residual``, the largest
+    relative energy residual over the run."""
+    from rbsm_common import bar_scene
+
+    from rockdem.model import build_model
+    from rockdem.solvers.dem import DemSolver
+
+    h = 1.0
+    c = math.sqrt(E / rho)
+    dt = courant * h / c
+    scene = bar_scene(n_cells, E=E, rho=rho, h=h)
+    # Bonded faces need a joint law for when they break (never here): soft, so that the
+    # contact Δt bound does not constrain the step.
+    scene.joints = [
+        rockdem.Joint(name="j", law="coulomb", params={"kn": 1e3, "ks": 1e3, "friction": 30.0})
+    ]
+    scene.solver = rockdem.Solver(method="dem", duration=1.0, dt=dt)
+    model = build_model(scene)
+    b = model.blocks
+    k = 2.0 * math.pi / (n_wave * h)
+    free = b.kind == 0
+    x0 = b.centroid[:, 0]
+    model.velocity0[free, 0] = 1e-3 * np.sin(k * x0[free])
+    solver = DemSolver(model)
+    probe = int(np.argmax(np.where(free, np.abs(np.sin(k * x0)), 0.0)))
+    omega0 = c * k * math.sin(k * h / 2) / (k * h / 2)
+    n_steps = int(3.0 * 2 * math.pi / omega0 / dt)
+    trace = np.zeros(n_steps)
+    worst = 0.0
+    for s in range(n_steps):
+        if solver.advance((s + 1) * dt) != 0:
+            raise RuntimeError(solver.failure_message(solver.advance((s + 1) * dt)))
+        trace[s] = solver.pos[probe, 0] - b.centroid[probe, 0]
+        if residual:
+            worst = max(worst, abs(solver.energy()["relative_residual"]))
+    sgn = np.sign(trace)
+    idx = np.flatnonzero(sgn[:-1] * sgn[1:] < 0)
+    tz = (idx + trace[idx] / (trace[idx] - trace[idx + 1])) * dt
+    period = 2.0 * np.mean(np.diff(tz))
+    out = (2.0 * math.pi / period) / k, c, dt * c / h
+    return (*out, worst) if residual else out
+
+
 def wave_rows(quick: bool) -> list[Check]:
     rows = []
     for courant in (0.1,) if quick else (0.1, 0.5):
@@ -191,6 +238,12 @@ def wave_rows(quick: bool) -> list[Check]:
             Check(f"10 cells/λ, c Δt/h = {cr:.2g}: phase speed", c, cph, 0.02, unit="m/s",
                   extra={"expected error %": 100 * (disp - 1)},
                   note="gating: within 2 % of √(E/ρ); the chain's own dispersion is −1.64 %")
+        )  # fmt: skip
+        cph, c, cr = bar_wave_dem(courant=courant)
+        rows.append(
+            Check(f"10 cells/λ, c Δt/h = {cr:.2g}: phase speed, DEM solver", c, cph, 0.02,
+                  unit="m/s", extra={"expected error %": 100 * (disp - 1)},
+                  note="method = 'dem' with bonds in the explicit step (dynamic RBSM)")
         )  # fmt: skip
     return rows
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from rockdem.io.atomic import atomic_write_bytes, commit_temporary, temporary_path
 
-__all__ = ["write_point_frame", "write_polygon_frame", "write_pvd"]
+__all__ = ["write_line_frame", "write_point_frame", "write_polygon_frame", "write_pvd"]
 
 # meshio cell type for a polygon with this many vertices; others are "polygon".
 _FIXED_TYPES = {3: "triangle", 4: "quad"}
@@ -207,6 +207,32 @@ def write_point_frame(
     n = len(p)
     cells = [meshio.CellBlock("vertex", np.arange(n, dtype=np.int64)[:, None])]
     mesh = meshio.Mesh(p, cells, point_data=_point_fields(point_data, n))
+    _write_mesh(path, mesh, empty=n == 0)
+
+
+def write_line_frame(
+    path: str | os.PathLike,
+    points: np.ndarray,
+    cell_data: Mapping[str, np.ndarray],
+) -> None:
+    """Write line segments (e.g. RBSM bonds) as one VTU file of line cells, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output ``.vtu`` file; its folder must exist.
+    points : array_like, shape (2 n_lines, 2)
+        Segment ends in m: line *k* joins points 2k and 2k + 1.
+    cell_data : mapping of str to array_like, each of shape (n_lines,) or (n_lines, k)
+        Per-line data in SI units (e.g. ``"normal_force"`` in N/m).
+    """
+    import meshio
+
+    p = _points3d(np.asarray(points, dtype=np.float64).reshape(-1, 2), "points")
+    n = len(p) // 2
+    conn = np.arange(2 * n, dtype=np.int64).reshape(n, 2)
+    cdata = {str(k): [_field(v, n, f"cell_data[{k!r}]")] for k, v in cell_data.items()}
+    mesh = meshio.Mesh(p, [meshio.CellBlock("line", conn)], cell_data=cdata)
     _write_mesh(path, mesh, empty=n == 0)
 
 

@@ -43,6 +43,7 @@ from rockdem.errors import SceneError, SolverError
 from rockdem.geometry.blocks import FREE
 from rockdem.model import Model, critical_time_step
 from rockdem.solvers import dem_kernels as K
+from rockdem.solvers.rbsm_dem import DemBonds
 
 #: Wall-clock length of one compiled chunk when advance() must be able to pause on a deadline
 #: (one Python call per chunk: negligible overhead, and a pause is at most this late).
@@ -75,6 +76,9 @@ class DemSolver:
         solver = model.scene.solver
         nb = b.n_blocks
         self.dt_crit = critical_time_step(model)
+        # Bonds (dynamic RBSM, docs/rbsm.md): one more interaction; their springs tighten Δt.
+        self.bonds = DemBonds(model)
+        self.dt_crit = DemBonds.combine_dt(self.dt_crit, self.bonds.critical_time_step())
         if solver.dt is not None:
             if solver.dt > self.dt_crit:
                 raise SceneError(
@@ -299,7 +303,7 @@ class DemSolver:
                 *self.buf.arrays(), *self.new.arrays(),
                 self.model.motion.block, self.model.motion.kind, self.model.motion.offsets,
                 self.model.motion.table, self.model.motion.cumulative, self.bak, self.acc_bak,
-                self.diag,
+                self.diag, self.bonds.arrays,
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
@@ -354,6 +358,7 @@ class DemSolver:
             "cgeo": self.buf.cgeo[:nc].copy(),
             "chist": self.buf.chist[:nc].copy(),
             "cflag": self.buf.cflag[:nc].copy(),
+            **self.bonds.checkpoint_state(self.steps),
         }
 
     def restore_state(self, state: Mapping) -> None:
@@ -429,6 +434,7 @@ class DemSolver:
         self.compute_seconds = scalar("compute_seconds")
         self._target = scalar("interval_target")
         self._remaining = int(scalar("interval_remaining"))
+        self.bonds.restore_state(state)
 
     # ------------------------------------------------------------------ reporting
     def failure_message(self, status: int) -> str:
@@ -506,8 +512,18 @@ class DemSolver:
             "boundary_work": float(a[K.A_BOUNDARY]),
             "initial_kinetic": self.kinetic0,
             "initial_elastic": e0,
+            **self.bonds.energy_terms(self.steps),
         }
-        residual = (
+        # Bond terms: spring energy and dissipation are stored/lost energy (like the contacts'),
+        # the hand-over energy is a source (contacts that take over a broken face start with it).
+        bonds = (
+            terms["bond_elastic"]
+            + terms["bond_fracture_dissipated"]
+            - terms["bond_handover_energy"]
+            if "bond_elastic" in terms
+            else 0.0
+        )
+        residual = bonds + (
             terms["kinetic"]
             + terms["potential"]
             + terms["elastic"]
@@ -532,6 +548,7 @@ class DemSolver:
             "vx": self.vmid[:, 0].copy(),
             "vy": self.vmid[:, 1].copy(),
             "omega": self.vmid[:, 2].copy(),
+            **self.bonds.history_columns(self.steps),
         }
 
     def contacts(self) -> dict:
@@ -565,4 +582,13 @@ class DemSolver:
             "max_overlap_to_size": float(self.acc[K.A_MAX_OVL_SIZE]),
             "max_overlap_to_length": float(self.acc[K.A_MAX_OVL_LEN]),
             "unbalanced_ratio": float(self.acc[K.A_RATIO]),
+            **self.bonds.ledger(self.steps),
         }
+
+    def bond_frame(self):
+        """Bond lines for a VTK frame (None without bonds), see rbsm_dem.DemBonds.frame."""
+        return self.bonds.frame(self.pos, self.steps) if self.bonds.n_points else None
+
+    def bond_table(self):
+        """Text of bonds.csv (None without bonds)."""
+        return self.bonds.csv_text(self.steps) if self.bonds.n_points else None

@@ -44,6 +44,7 @@ from numba import njit
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.history import carry_history
 from rockdem.contact.layout import (
+    CF_FAILED,
     CF_STATE,
     CG_FX,
     CG_FY,
@@ -62,6 +63,7 @@ from rockdem.contact.layout import (
 )
 from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.laws.dispatch import elastic_energy_density, update_traction
+from rockdem.solvers import rbsm_kernels as RK
 
 # Status codes returned by run_chunk.
 OK = 0
@@ -182,6 +184,7 @@ def contact_forces(
     mass3,
     kind,
     beta,
+    bonds,
 ):
     """Tractions of all contacts and their resultant forces and moments on the blocks.
 
@@ -207,6 +210,11 @@ def contact_forces(
         [Fx, Fy, M] from contacts (N/m, N·m/m), zeroed here.
     acc : (N_ACC,) accumulators (friction dissipation added; elastic energy, overlap ratios and
         mean contact force written).
+    bonds : tuple
+        Bond tuple (rockdem.solvers.rbsm_dem): contacts of a block pair whose bond still
+        carries the face are skipped (no force, state -1, marked failed: when the bond retires
+        the contact takes over with its residual strength; the spring energy it starts with is
+        the bond hand-over energy of the ledger).
 
     Returns
     -------
@@ -222,12 +230,25 @@ def contact_forces(
     max_ovl_len = 0.0
     sum_force = 0.0
     n_active = 0
+    has_bonds = bonds[RK.B_PAIRS].shape[0] > 0
+    handover = 0.0
     for c in range(n):
         j = cint[c, CI_JOINT]
         if j < 0:
             return c
         a = cint[c, CI_BLOCK_A]
         b = cint[c, CI_BLOCK_B]
+        handed = False
+        if has_bonds:
+            if RK.bonded_contact(bonds, a, b, pos.shape[0]):
+                cgeo[c, CG_FX] = 0.0
+                cgeo[c, CG_FY] = 0.0
+                cflag[c, CF_STATE] = -1
+                cflag[c, CF_FAILED] = 1
+                continue
+            if cflag[c, CF_STATE] == -1:  # first step after its bond retired
+                cflag[c, CF_STATE] = 0
+                handed = True
         px = cgeo[c, CG_PX]
         py = cgeo[c, CG_PY]
         nx = cgeo[c, CG_NX]
@@ -252,6 +273,10 @@ def contact_forces(
         if d != d:
             return -2 - c
         friction += d * length
+        if handed:
+            handover += length * elastic_energy_density(
+                law, params[j], chist[c, CH_SN], chist[c, CH_TS]
+            )
         sn = chist[c, CH_SN]
         ts = chist[c, CH_TS]
         if beta > 0.0:
@@ -295,6 +320,8 @@ def contact_forces(
             if r > max_ovl_len:
                 max_ovl_len = r
     acc[A_FRICTION] += friction
+    if has_bonds:
+        bonds[RK.B_HANDOVER][0] = handover
     acc[A_VISCOUS] += viscous
     acc[A_ELASTIC] = elastic
     acc[A_OVL_SIZE_NOW] = max_ovl_size
@@ -549,12 +576,14 @@ def run_chunk(
     bak,
     acc_bak,
     diag,
+    bonds,
 ):
     """Run up to ``n_steps`` explicit steps; stop early on an event.
 
     ``bak`` (3, n_blocks, 3) and ``acc_bak`` (N_ACC,) are scratch: the state at the start of the
     current step, restored when the step fails a check. ``diag`` (N_DIAG,) receives the
-    offending value and its limit of a failed check.
+    offending value and its limit of a failed check. ``bonds``: the bond tuple
+    (rockdem.solvers.rbsm_dem; zero points when the scene has no [[bond]]).
 
     Returns
     -------
@@ -631,6 +660,7 @@ def run_chunk(
             mass3,
             kind,
             cfg[C_NORMAL_DAMPING],
+            bonds,
         )
         if bad != -1:
             c = bad if bad >= 0 else -2 - bad
@@ -638,6 +668,14 @@ def run_chunk(
             isim[I_BAD] = nint[c, CI_BLOCK_A]
             isim[I_BAD2] = nint[c, CI_BLOCK_B]
             return (NO_LAW if bad >= 0 else UNSTABLE_NAN), swapped
+        # Bonds (RBSM): one more interaction, added into frc (double-buffered state: nothing to
+        # undo on failure). A point index is returned when its stress is not finite.
+        bad = RK.bond_step(bonds, pos, frc, sim[S_TIME], isim[I_STEP])
+        if bad >= 0:
+            _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
+            isim[I_BAD] = bonds[RK.B_A][bad]
+            isim[I_BAD2] = bonds[RK.B_B][bad]
+            return UNSTABLE_NAN, swapped
         if isim[I_STEP] == 0:
             acc[A_ELASTIC0] = acc[A_ELASTIC]
         if acc[A_OVL_SIZE_NOW] > cfg[C_OVL_LIMIT]:

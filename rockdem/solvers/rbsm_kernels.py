@@ -348,3 +348,249 @@ def pair_tables(a: np.ndarray, b: np.ndarray, n_blocks: int):
     codes = lo * n_blocks + hi
     uniq, inv = np.unique(codes, return_inverse=True)
     return uniq.astype(np.int64), inv.astype(np.int64), np.ones(len(uniq), np.int8)
+
+
+# ----------------------------------------------------------------------------- DEM hook
+# The DEM step carries the bonds as one tuple ``bonds`` (built by rbsm_dem.DemBonds); the
+# explicit solver never looks inside it. Its state parts are double-buffered: buffer
+# ``bint[BI_CUR]`` holds the committed state; a step reads it and writes the other buffer, which
+# becomes committed when the step succeeds (the step counter has moved on when the next step
+# starts). A failed step therefore leaves the committed bond state untouched, like the contact
+# arrays, and the solver keeps the last good state.
+(
+    B_A,
+    B_B,
+    B_RA,
+    B_RB,
+    B_NORMAL,
+    B_W,
+    B_KN,
+    B_KS,
+    B_STRENGTH,
+    B_PSTATE,
+    B_PHIST,
+    B_ACC,
+    B_INT,
+    B_PAIRS,
+    B_ACTIVE,
+    B_PT_PAIR,
+    B_HANDOVER,
+) = range(17)
+# bint (int64): committed buffer, step whose result is in the other buffer (-1: none).
+BI_CUR, BI_WRITTEN = range(2)
+N_BINT = 2
+# Columns of the double-buffered explicit point history phist (2, np, N_DEM_PHIST): last δn,
+# last δs (m), last σn, last τ (Pa), time of breaking (s, NaN while intact), mode (0 intact,
+# 1 tension, 2 shear).
+PD_DN, PD_DS, PD_SN, PD_TAU, PD_TBREAK, PD_MODE = range(6)
+N_DEM_PHIST = 6
+# Bond accumulators bacc (2, N_BACC), J/m: elastic energy in the bond springs now, energy
+# dissipated by breaking (cumulative), points broken in tension, in shear (cumulative counts),
+# hand-over energy (cumulative: the spring energy the contacts of a block pair start with when
+# they take the face over — a model switch at a possibly compressed face, a source of the
+# ledger). ``bonds[B_HANDOVER]`` (1,) is the contact loop's scratch: this step's hand-over.
+BA_ELASTIC, BA_FRACTURE, BA_N_TENSION, BA_N_SHEAR, BA_HANDOVER = range(5)
+N_BACC = 5
+
+
+@njit(cache=True)
+def committed_buffer(bint, step):
+    """Index of the buffer that holds the committed bond state before step ``step``."""
+    cur = bint[BI_CUR]
+    if bint[BI_WRITTEN] >= 0 and bint[BI_WRITTEN] < step:
+        cur = 1 - cur
+    return cur
+
+
+@njit(cache=True)
+def bonded_contact(bonds, a, b, n_blocks):
+    """True while every bond point between blocks a and b is intact: the DEM contact loop then
+    leaves their contacts to the bond (no double counting of a bonded face). Binary search of
+    the pair code min(a, b) n_blocks + max(a, b) in the sorted pair list."""
+    return bonded_pair_active(bonds[B_PAIRS], bonds[B_ACTIVE], min(a, b) * n_blocks + max(a, b))
+
+
+@njit(cache=True)
+def bond_step(bonds, pos, frc, time, step):
+    """Bond forces of one explicit step at positions x(t); adds into ``frc`` (n_blocks, 3).
+
+    Same spring law and large-rotation kinematics as :func:`bond_forces` (total formulation:
+    δ = x_b − x_a of the two material points that coincided at t = 0, resolved on the normal
+    turned by the mean rotation): σn = −kn δn, τ = ks δs, per Gauss point; a point breaks when
+    σn < −ft (tension) or |τ| > c + σn tan φ (shear). Hand-over to the contacts:
+
+    * while every point of a block pair is intact, the pair's ordinary contacts carry nothing
+      (``pair_active`` = 1, see :func:`bonded_contact`);
+    * in the step a point breaks it still carries the residual-strength stress (open: none;
+      closed: compression kn δn and |τ| ≤ c_r + σn tan φ_r); it is RETIRED at the end of the
+      step and its pair's contacts — the joint law, born failed (residual strength) — carry the
+      face from the next step on, next to the pair's points that are still intact (they keep
+      their springs and strength: a partly broken face is a contact plus the remaining
+      springs). In that next step the retired point's force drops to zero.
+
+    Energy: the spring energy U = w (σn²/kn + τ²/ks)/2 of the points that carry a stress goes
+    to ``bacc[BA_ELASTIC]``. A breaking or retiring point dissipates D = W − ΔU, with
+    W = w [−(σn,old + σn)/2 (δn − δn,old) + (τ_old + τ)/2 (δs − δs,old)] the trapezoid work done
+    on it — the pairing of forces and displacements of the leapfrog's kinetic-energy identity,
+    so the ledger balances (for an intact point W = ΔU exactly and nothing is computed);
+    D goes to ``BA_FRACTURE``.
+
+    Parameters
+    ----------
+    bonds : tuple
+        The bond tuple (B_* layout; rbsm_dem.DemBonds).
+    pos : (n_blocks, 3) float64
+        [x, y, θ] at time t (m, rad).
+    frc : (n_blocks, 3) float64, in/out
+        Forces (N/m) and moments (N·m/m) added.
+    time : float
+        t (s), recorded as the breaking time.
+    step : int
+        Index of the step (for the buffer commit rule).
+
+    Returns
+    -------
+    int
+        -1, or the index of a point whose stress is not finite (the step must be undone).
+    """
+    a = bonds[B_A]
+    n_points = a.shape[0]
+    if n_points == 0:
+        return -1
+    b = bonds[B_B]
+    ra = bonds[B_RA]
+    rb = bonds[B_RB]
+    normal = bonds[B_NORMAL]
+    w = bonds[B_W]
+    kn = bonds[B_KN]
+    ks = bonds[B_KS]
+    strength = bonds[B_STRENGTH]
+    pstate2 = bonds[B_PSTATE]
+    phist2 = bonds[B_PHIST]
+    bacc2 = bonds[B_ACC]
+    bint = bonds[B_INT]
+    active = bonds[B_ACTIVE]
+    pt_pair = bonds[B_PT_PAIR]
+    cur = committed_buffer(bint, step)
+    nxt = 1 - cur
+    bint[BI_CUR] = cur
+    bint[BI_WRITTEN] = step
+    ps0 = pstate2[cur]
+    ph0 = phist2[cur]
+    ps1 = pstate2[nxt]
+    ph1 = phist2[nxt]
+    elastic = 0.0
+    fracture = 0.0
+    n_tension = 0.0
+    n_shear = 0.0
+    for k in range(n_points):
+        st = ps0[k]
+        for c in range(N_DEM_PHIST):
+            ph1[k, c] = ph0[k, c]
+        ps1[k] = st
+        if st == RETIRED and ph0[k, PD_SN] == 0.0 and ph0[k, PD_TAU] == 0.0:
+            continue
+        ia = a[k]
+        ib = b[k]
+        ca = math.cos(pos[ia, 2])
+        sa = math.sin(pos[ia, 2])
+        cb = math.cos(pos[ib, 2])
+        sb = math.sin(pos[ib, 2])
+        rax = ca * ra[k, 0] - sa * ra[k, 1]
+        ray = sa * ra[k, 0] + ca * ra[k, 1]
+        rbx = cb * rb[k, 0] - sb * rb[k, 1]
+        rby = sb * rb[k, 0] + cb * rb[k, 1]
+        xax = pos[ia, 0] + rax
+        xay = pos[ia, 1] + ray
+        xbx = pos[ib, 0] + rbx
+        xby = pos[ib, 1] + rby
+        dx = xbx - xax
+        dy = xby - xay
+        tm = 0.5 * (pos[ia, 2] + pos[ib, 2])
+        cm = math.cos(tm)
+        sm = math.sin(tm)
+        nx = cm * normal[k, 0] - sm * normal[k, 1]
+        ny = sm * normal[k, 0] + cm * normal[k, 1]
+        dn = dx * nx + dy * ny
+        ds = -dx * ny + dy * nx
+        knk = kn[k]
+        ksk = ks[k]
+        ww = w[k]
+        sn_old = ph0[k, PD_SN]
+        ts_old = ph0[k, PD_TAU]
+        if st == RETIRED:
+            # The step after breaking: the force drops to zero; the work done on the point over
+            # the step and its stored energy are dissipated.
+            sn = 0.0
+            ts = 0.0
+            work = -0.5 * sn_old * (dn - ph0[k, PD_DN]) + 0.5 * ts_old * (ds - ph0[k, PD_DS])
+            fracture += ww * (work + 0.5 * (sn_old * sn_old / knk + ts_old * ts_old / ksk))
+        else:
+            sn = -knk * dn
+            ts = ksk * ds
+            ft = strength[k, _FT]
+            lim = strength[k, _C] + sn * strength[k, _TAN]
+            if sn < -ft or abs(ts) > lim:
+                if sn < -ft:
+                    ph1[k, PD_MODE] = 1.0
+                    n_tension += 1.0
+                else:
+                    ph1[k, PD_MODE] = 2.0
+                    n_shear += 1.0
+                ph1[k, PD_TBREAK] = time
+                ps1[k] = RETIRED
+                if dn > 0.0:
+                    sn = 0.0
+                    ts = 0.0
+                else:
+                    tl = strength[k, _C_R] + sn * strength[k, _TAN_R]
+                    if tl < 0.0:
+                        tl = 0.0
+                    if ts > tl:
+                        ts = tl
+                    elif ts < -tl:
+                        ts = -tl
+                u_old = 0.5 * (sn_old * sn_old / knk + ts_old * ts_old / ksk)
+                u_new = 0.5 * (sn * sn / knk + ts * ts / ksk)
+                work = -0.5 * (sn_old + sn) * (dn - ph0[k, PD_DN]) + 0.5 * (ts_old + ts) * (
+                    ds - ph0[k, PD_DS]
+                )
+                fracture += ww * (work - (u_new - u_old))
+        if not (abs(sn) < 1e300 and abs(ts) < 1e300 and abs(dn) < 1e300 and abs(ds) < 1e300):
+            return k
+        ph1[k, PD_DN] = dn
+        ph1[k, PD_DS] = ds
+        ph1[k, PD_SN] = sn
+        ph1[k, PD_TAU] = ts
+        if sn == 0.0 and ts == 0.0:
+            continue
+        elastic += ww * 0.5 * (sn * sn / knk + ts * ts / ksk)
+        fx = ww * (sn * nx + ts * ny)
+        fy = ww * (sn * ny - ts * nx)
+        px = 0.5 * (xax + xbx)
+        py = 0.5 * (xay + xby)
+        frc[ib, 0] += fx
+        frc[ib, 1] += fy
+        frc[ib, 2] += (px - pos[ib, 0]) * fy - (py - pos[ib, 1]) * fx
+        frc[ia, 0] -= fx
+        frc[ia, 1] -= fy
+        frc[ia, 2] -= (px - pos[ia, 0]) * fy - (py - pos[ia, 1]) * fx
+    # A pair is held by its bond (its contacts skipped) while all its points are intact.
+    pair_intact(pt_pair, ps1, active)
+    acc0 = bacc2[cur]
+    acc1 = bacc2[nxt]
+    acc1[BA_ELASTIC] = elastic
+    acc1[BA_FRACTURE] = acc0[BA_FRACTURE] + fracture
+    acc1[BA_N_TENSION] = acc0[BA_N_TENSION] + n_tension
+    acc1[BA_N_SHEAR] = acc0[BA_N_SHEAR] + n_shear
+    acc1[BA_HANDOVER] = acc0[BA_HANDOVER] + bonds[B_HANDOVER][0]
+    return -1
+
+
+@njit(cache=True)
+def pair_intact(pt_pair, pstate, pair_active):
+    """pair_active[p] = 1 while every point of block pair p is INTACT (explicit hand-over)."""
+    pair_active[:] = 1
+    for k in range(pt_pair.shape[0]):
+        if pstate[k] != INTACT:
+            pair_active[pt_pair[k]] = 0
