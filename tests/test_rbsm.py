@@ -107,9 +107,20 @@ def test_cantilever_within_one_percent_of_timoshenko_at_eight_cells():
 
 
 def test_bar_p_wave_phase_error():
+    """Standalone bond kernel: −1.62 % at 10 cells per wavelength (chain dispersion −1.64 %)."""
     cph, c, _ = elastic.bar_wave(courant=0.1)
     kh = 2 * math.pi / 10
     assert cph / c - 1 == pytest.approx(math.sin(kh / 2) / (kh / 2) - 1, abs=0.003)
+
+
+def test_bar_p_wave_through_the_dem_solver():
+    """Dynamic RBSM (method = "dem", bonds in the explicit step): the same phase error, and the
+    energy ledger balances to ~1e-8 over three periods."""
+    cph, c, _, residual = elastic.bar_wave_dem(courant=0.1, residual=True)
+    kh = 2 * math.pi / 10
+    assert cph / c - 1 == pytest.approx(math.sin(kh / 2) / (kh / 2) - 1, abs=0.003)
+    assert abs(cph / c - 1 - (-0.0162)) < 0.0005
+    assert residual < 1e-7
 
 
 # ----------------------------------------------------------------------------- breaking
@@ -386,10 +397,12 @@ def test_scene_tables_are_strict(table, change, message):
         rockdem.scene_from_dict(data, source="x.toml")
 
 
-def test_bonds_need_the_rbsm_method_and_an_elastic_material():
+def test_bonds_need_rbsm_or_dem_and_an_elastic_material():
     scene = C.uniaxial_scene("quad", 0.5)
     scene.solver = rockdem.Solver(method="dem", duration=1.0)
-    with pytest.raises(SceneError, match="method = 'rbsm' only"):
+    scene.validate()  # dynamic RBSM
+    scene.solver = rockdem.Solver(method="dda", duration=1.0)
+    with pytest.raises(SceneError, match=r"\[\[bond\]\] 'rock'.*method 'dda' cannot carry bonds"):
         scene.validate()
     scene = C.uniaxial_scene("quad", 0.5)
     scene.bonds.append(Bond(name="steel", between=["steel", "steel"]))
