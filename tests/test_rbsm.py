@@ -349,6 +349,13 @@ interval = 0.5
     assert tip["y"][-1] < tip["y"][0]
     assert tip["y"][1] - tip["y"][0] == pytest.approx(0.5 * (tip["y"][-1] - tip["y"][0]))
     assert (tmp_path / "out" / "frames" / "contacts_0000.vtu").exists()
+    # Bond outputs: the table (one row per bond, all intact) and the VTK bond lines.
+    rows = (tmp_path / "out" / "bonds.csv").read_text().splitlines()
+    assert (
+        rows[0].startswith("bond,block_a,block_b,") and len(rows) == 1 + result.summary["n_bonds"]
+    )
+    assert all(",intact," in r for r in rows[1:])
+    assert (tmp_path / "out" / "frames" / "bonds_0000.vtu").exists()
 
 
 @pytest.mark.parametrize(

@@ -38,7 +38,7 @@ TMP_SUFFIX = ".tmp"
 
 # Files and folders a previous run may have left in an output folder. Only these are removed
 # by prepare_output_dir, so a user's notes or scripts next to the results survive.
-_OUTPUT_FILES = ("history.csv", "summary.json", "figure.png")
+_OUTPUT_FILES = ("history.csv", "summary.json", "figure.png", "bonds.csv")
 _OUTPUT_DIRS = ("frames",)
 _OUTPUT_GLOBS = ("checkpoint*.npz", "*" + TMP_SUFFIX)
 
@@ -234,8 +234,8 @@ def prepare_output_dir(out: str | os.PathLike, keep: bool = False) -> pathlib.Pa
     """Create an output folder and clear the outputs of a previous run from it.
 
     Removes only what rockdem writes: ``history.csv``, ``summary.json``, ``figure.png``,
-    ``checkpoint*.npz``, the whole ``frames/`` folder and ``*.tmp`` leftovers of interrupted
-    writes. Any other file in `out` is kept. Then ``out/frames`` is created.
+    ``bonds.csv``, ``checkpoint*.npz``, the whole ``frames/`` folder and ``*.tmp`` leftovers of
+    interrupted writes. Any other file in `out` is kept. Then ``out/frames`` is created.
 
     Parameters
     ----------

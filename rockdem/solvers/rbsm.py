@@ -624,6 +624,31 @@ class RbsmSolver:
         broken = (self.pstate != RK.INTACT).reshape(-1, 2).sum(axis=1)
         return np.where(broken == 0, BOND_INTACT, np.where(broken == 1, BOND_PARTLY_BROKEN, 2))
 
+    def _bond_outputs(self):
+        """Per bond: state, broken points, normal and shear force (N/m, Σ w σ over its points)."""
+        w = self.p["w"]
+        fn = (w * self.sn).reshape(-1, 2).sum(axis=1)
+        fs = (w * self.ts).reshape(-1, 2).sum(axis=1)
+        broken = (self.pstate != RK.INTACT).reshape(-1, 2).sum(axis=1)
+        return self.bond_states(), broken, fn, fs
+
+    def bond_frame(self):
+        """Bond lines for a VTK frame (rockdem.solvers.rbsm_dem.bond_frame_data)."""
+        from rockdem.solvers.rbsm_dem import bond_frame_data
+
+        states, broken, fn, fs = self._bond_outputs()
+        return bond_frame_data(self.model, self.pos, states, broken, fn, fs)
+
+    def bond_table(self) -> str:
+        """Text of bonds.csv (rockdem.solvers.rbsm_dem.bond_table_csv)."""
+        from rockdem.solvers.rbsm_dem import bond_table_csv
+
+        mode = np.zeros(self.n_points, np.int64)
+        for e in self.events:
+            mode[e["point"]] = 1 if e["mode"] == "tension" else 2
+        states, _broken, fn, fs = self._bond_outputs()
+        return bond_table_csv(self.model, states, self.break_time, mode, fn, fs)
+
     def failure_message(self, status: int) -> str:
         when = f"at t = {self._time:.6g} (load step)"
         if status == COLLAPSE:

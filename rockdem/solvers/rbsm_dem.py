@@ -230,37 +230,12 @@ class DemBonds:
         return fn, fs
 
     def frame(self, pos: np.ndarray, steps: int):
-        """Bond lines for a VTK frame: (points (2 nb, 2), cell data), the face ends moved with
-        block a (the lower index) of each bond."""
-        t = self.table
-        a = t.block[:, 0]
-        c0 = self.model.blocks.centroid[a]
-        cth = np.cos(pos[a, 2])[:, None]
-        sth = np.sin(pos[a, 2])[:, None]
-
-        def moved(x):
-            r = x - c0
-            return pos[a, :2] + np.column_stack(
-                [
-                    cth[:, 0] * r[:, 0] - sth[:, 0] * r[:, 1],
-                    sth[:, 0] * r[:, 0] + cth[:, 0] * r[:, 1],
-                ]
-            )
-
-        points = np.empty((2 * t.n_bonds, 2))
-        points[0::2] = moved(t.p0)
-        points[1::2] = moved(t.p1)
-        fn, fs = self._forces(steps)
+        """Bond lines for a VTK frame (see :func:`bond_frame_data`)."""
         ps = self.state(steps)[0].reshape(-1, 2)
-        data = {
-            "state": self.bond_states(steps).astype(np.int64),
-            "broken_points": (ps != RK.INTACT).sum(axis=1).astype(np.int64),
-            "normal_force": fn,
-            "shear_force": fs,
-            "block_a": t.block[:, 0].copy(),
-            "block_b": t.block[:, 1].copy(),
-        }
-        return points, data
+        return bond_frame_data(
+            self.model, pos, self.bond_states(steps), (ps != RK.INTACT).sum(axis=1),
+            *self._forces(steps),
+        )  # fmt: skip
 
     def csv_text(self, steps: int) -> str:
         """``bonds.csv``: one row per bond — blocks, face midpoint (m), length (m), law, state,
@@ -272,6 +247,41 @@ class DemBonds:
             self.state(steps)[1][:, RK.PD_MODE].astype(np.int64),
             *self._forces(steps),
         )
+
+
+def bond_frame_data(model, pos, states, n_broken, fn, fs):
+    """Bond lines for a VTK frame: (points (2 nb, 2), cell data). The face ends move with
+    block a (the lower index) of each bond: x = c + R(θ) (p − c0).
+
+    Parameters
+    ----------
+    pos : (n_blocks, 3) — [x, y, θ] now; states : (nb,) BOND_* codes; n_broken : (nb,) broken
+    Gauss points; fn, fs : (nb,) normal (compression +) and shear force of the bond (N/m).
+    """
+    t = model.bonds
+    a = t.block[:, 0]
+    c0 = model.blocks.centroid[a]
+    cth = np.cos(pos[a, 2])
+    sth = np.sin(pos[a, 2])
+
+    def moved(x):
+        r = x - c0
+        return pos[a, :2] + np.column_stack(
+            [cth * r[:, 0] - sth * r[:, 1], sth * r[:, 0] + cth * r[:, 1]]
+        )
+
+    points = np.empty((2 * t.n_bonds, 2))
+    points[0::2] = moved(t.p0)
+    points[1::2] = moved(t.p1)
+    data = {
+        "state": np.asarray(states, np.int64),
+        "broken_points": np.asarray(n_broken, np.int64),
+        "normal_force": np.asarray(fn, np.float64),
+        "shear_force": np.asarray(fs, np.float64),
+        "block_a": t.block[:, 0].copy(),
+        "block_b": t.block[:, 1].copy(),
+    }
+    return points, data
 
 
 BOND_STATE_TEXT = ("intact", "partly_broken", "broken")
@@ -306,4 +316,4 @@ def bond_table_csv(model, states, t_break, mode, fn, fs) -> str:
     return out.getvalue()
 
 
-__all__ = ["DemBonds", "no_bonds", "bond_table_csv", "BOND_STATE_TEXT"]
+__all__ = ["DemBonds", "no_bonds", "bond_frame_data", "bond_table_csv", "BOND_STATE_TEXT"]
