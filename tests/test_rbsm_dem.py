@@ -291,3 +291,51 @@ def test_poisson_half_in_plane_strain_is_refused_for_every_bonded_solver(method)
     scene.materials[0].poisson = 0.5  # bypassing Material's own check
     with pytest.raises(SceneError, match=r"\[\[bond\]\] 'rock'.*plane-strain springs need ν < 0.5"):
         _validate_rbsm_tables(scene, {m.name for m in scene.materials})
+
+
+def test_resume_of_a_bonded_run_gives_the_same_files(tmp_path, monkeypatch):
+    """The rock-bridge case cut at its 3rd mid-run checkpoint (bonds breaking meanwhile) and
+    resumed: history, bonds.csv, frames (blocks and bond lines) and summary equal the
+    uninterrupted run's byte for byte."""
+    import json
+
+    import rockdem.io.checkpoint as ck
+    from rockdem import runner
+    from rockdem.runner import EXECUTION_FIELDS
+
+    scene = rockdem.load_scene(CASE)
+    scene.solver.duration = 0.02
+    scene.output.interval = 0.005
+    scene.output.figure = False
+    runner.run(scene, out=tmp_path / "ref")
+    scene.output.checkpoint = rockdem.scene.Checkpoints(every_steps=200)
+    original = ck.write_checkpoint
+    count = {"n": 0}
+
+    def write_then_stop(*args, **kw):
+        original(*args, **kw)
+        count["n"] += 1
+        if count["n"] == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(ck, "write_checkpoint", write_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run(scene, out=tmp_path / "cut")
+    monkeypatch.setattr(ck, "write_checkpoint", original)
+    result = runner.run(scene, out=tmp_path / "cut", resume=True)
+    assert result.summary["resumed_from_step"] == 600
+    assert result.summary["broken_points"] > 0
+    for name in ("history.csv", "bonds.csv"):
+        assert (tmp_path / "ref" / name).read_bytes() == (tmp_path / "cut" / name).read_bytes()
+    frames = sorted(p.name for p in (tmp_path / "ref" / "frames").iterdir())
+    assert "bonds_0004.vtu" in frames
+    assert frames == sorted(p.name for p in (tmp_path / "cut" / "frames").iterdir())
+    for name in frames:
+        a = (tmp_path / "ref" / "frames" / name).read_bytes()
+        assert a == (tmp_path / "cut" / "frames" / name).read_bytes(), name
+
+    def summary(folder):
+        data = json.loads((folder / "summary.json").read_text())
+        return {k: v for k, v in data.items() if k not in EXECUTION_FIELDS}
+
+    assert summary(tmp_path / "ref") == summary(tmp_path / "cut")
