@@ -339,3 +339,19 @@ def test_resume_of_a_bonded_run_gives_the_same_files(tmp_path, monkeypatch):
         return {k: v for k, v in data.items() if k not in EXECUTION_FIELDS}
 
     assert summary(tmp_path / "ref") == summary(tmp_path / "cut")
+
+
+def test_a_non_finite_bond_stress_is_named():
+    """A non-finite bond stress stops the step (UNSTABLE_NAN) and the message names the bond's
+    two blocks, not a joint law."""
+    from rockdem.solvers import dem_kernels as K
+
+    model = build_model(rockdem.load_scene(CASE))
+    s = DemSolver(model)
+    assert s.advance(10 * s.dt) == K.OK
+    s.bonds.arrays[RK.B_KN][0] = np.nan  # a corrupted stiffness: σn is NaN
+    assert s.advance(12 * s.dt) == K.UNSTABLE_NAN
+    msg = s.failure_message(K.UNSTABLE_NAN)
+    a, b = (model.blocks.names[i] for i in model.bonds.block[0])
+    assert f"the stress of the bond between blocks '{a}' and '{b}' is not finite" in msg
+    assert s.steps == 10  # the failing step was undone

@@ -463,6 +463,11 @@ class DemSolver:
                 f"between = ['{ma}', '{mb}'] or a default joint"
             )
         if status == K.UNSTABLE_NAN:
+            if ib >= 0 and limit == -1.0:
+                return (
+                    f"{when} the stress of the bond between blocks '{name_a}' and '{name_b}' is "
+                    f"not finite: the run is numerically unstable ({dt_info})"
+                )
             if ib >= 0:
                 return (
                     f"{when} the stress the joint law gives the contact between blocks "

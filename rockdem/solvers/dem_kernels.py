@@ -675,6 +675,7 @@ def run_chunk(
             _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
             isim[I_BAD] = bonds[RK.B_A][bad]
             isim[I_BAD2] = bonds[RK.B_B][bad]
+            diag[D_LIMIT] = -1.0  # marks a bond (not a contact) for the message
             return UNSTABLE_NAN, swapped
         if isim[I_STEP] == 0:
             acc[A_ELASTIC0] = acc[A_ELASTIC]

@@ -17,8 +17,9 @@ Stresses, compression positive: σn = −kn δn, τ = ks (δs − δp) (δp: pla
 point); force on b = w (σn n − τ t), on a the opposite.
 
 Point states (``pstate`` int8): INTACT; broken points are OPEN, STICK or SLIP (a frictional
-contact, compression only, |τ| ≤ c_r + σn tan φ_r); RETIRED (explicit solver only: the broken
-point has opened or slid so far that the ordinary contact detection takes over).
+contact, compression only, |τ| ≤ c_r + σn tan φ_r); RETIRED (explicit solver: the point carries
+nothing, the ordinary contacts of its block pair carry the face — see :func:`bond_step`; the
+standalone :func:`bond_forces` retires a broken point after an opening or slip threshold).
 
 Kernels never raise and never allocate in a step.
 """
