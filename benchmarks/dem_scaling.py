@@ -215,7 +215,7 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
         "ref_pos": s.ref_pos, "half_margin": 0.5 * float(s.cfg[K.C_MARGIN]),
         "beta": _cfg(s, "C_NORMAL_DAMPING"), "normal_damping": _cfg(s, "C_NORMAL_DAMPING"),
         "drv_block": mo.block, "drv_kind": mo.kind, "drv_off": mo.offsets,
-        "drv_tab": mo.table, "drv_cum": mo.cumulative,
+        "drv_tab": mo.table, "drv_cum": mo.cumulative, "bonds": s.bonds.arrays,
     }  # fmt: skip
     env["core"] = env["world"] = env["core_world"]
     # Number of contacts of the new detection (also fills the new arrays for the later kernels).

@@ -355,6 +355,7 @@ interval = 0.5
         rows[0].startswith("bond,block_a,block_b,") and len(rows) == 1 + result.summary["n_bonds"]
     )
     assert all(",intact," in r for r in rows[1:])
+    assert np.all(result.history["c16"]["bonds_broken"] == 0)
     assert (tmp_path / "out" / "frames" / "bonds_0000.vtu").exists()
 
 

@@ -669,7 +669,18 @@ class RbsmSolver:
             "vx": self.vmid[:, 0].copy(),
             "vy": self.vmid[:, 1].copy(),
             "omega": self.vmid[:, 2].copy(),
+            "bonds_broken": self._broken_per_block(),
         }
+
+    def _broken_per_block(self) -> np.ndarray:
+        """Broken bond points on each block's faces (history column ``bonds_broken``)."""
+        broken = self.pstate != RK.INTACT
+        nb = self.model.blocks.n_blocks
+        p = self.p
+        count = np.bincount(p["a"][broken], minlength=nb) + np.bincount(
+            p["b"][broken], minlength=nb
+        )
+        return count.astype(np.float64)
 
     def contacts(self) -> dict:
         """The bond Gauss points (current positions), with bond state and stresses."""
