@@ -185,8 +185,9 @@ def test_rock_bridge_cracks_in_tension_and_the_block_slides():
 
 
 def test_rock_bridge_holds_when_strong():
-    """ft = 2 MPa, c = 10 MPa (capacity 800 kN/m, 50 × the pull): no bond breaks and the block
-    only moves elastically (< 0.1 mm)."""
+    """ft = 2 MPa, c = 10 MPa: capacity 800 kN/m, 3.9 × the most the bridge can be asked to
+    carry (all of the down-slope weight W sin 35° = 103 kN/m, doubled by the sudden loading):
+    no bond breaks and the block only moves elastically (< 0.1 mm)."""
     s, d = _bridge_run(2e6, 1e7, duration=0.3)
     assert s.bonds.ledger(s.steps)["broken_points"] == 0
     assert math.hypot(*d) < 1e-4
