@@ -6,7 +6,9 @@ from one output event to the next (history rows every ``output.interval``, VTK f
 
     out/history.csv     time,block,x,y,rotation,vx,vy,omega
     out/summary.json    solver, status, cost, Δt and Δt/Δt_crit, overlaps, energy balance
-    out/frames/         blocks_NNNN.vtu (+ contacts_NNNN.vtu) and series.pvd for ParaView
+    out/frames/         blocks_NNNN.vtu (+ contacts_NNNN.vtu) and series.pvd for ParaView:
+                        the solver's outlines (deformed for DDA), per-block cell data, with
+                        every column the solver adds to the history (e.g. DDA stresses)
     out/figure.png      blocks at the start (outline) and the end (coloured by displacement)
     out/checkpoint.npz  the full state for ``--resume`` (see rockdem.io.checkpoint)
 
@@ -81,6 +83,15 @@ def _world_outline(blocks, pos) -> np.ndarray:
     return out
 
 
+def _solver_outline(solver) -> np.ndarray:
+    """The solver's current block outlines, (n_outline, 2): its own ``world_outline()`` when it
+    has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
+    outline = getattr(solver, "world_outline", None)
+    if outline is not None:
+        return outline()
+    return _world_outline(solver.model.blocks, solver.pos)
+
+
 class _Frames:
     """VTK frames and their ParaView series."""
 
@@ -126,20 +137,21 @@ class _Frames:
         k = len(self.entries)
         name = f"blocks_{k:04d}.vtu"
         disp = solver.pos[:, :2] - solver.pos0
-        write_polygon_frame(
-            self.folder / name,
-            _world_outline(b, solver.pos),
-            b.outline_offsets,
-            {
-                "block_id": np.arange(b.n_blocks),
-                "kind": b.kind.astype(np.int64),
-                "material": b.material,
-                "displacement": disp,
-                "velocity": solver.vmid[:, :2].copy(),
-                "rotation": solver.pos[:, 2].copy(),
-                "omega": solver.vmid[:, 2].copy(),
-            },
-        )
+        cells = {
+            "block_id": np.arange(b.n_blocks),
+            "kind": b.kind.astype(np.int64),
+            "material": b.material,
+            "displacement": disp,
+            "velocity": solver.vmid[:, :2].copy(),
+            "rotation": solver.pos[:, 2].copy(),
+            "omega": solver.vmid[:, 2].copy(),
+        }
+        # Whatever per-block columns the solver adds to the history (e.g. DDA's stresses and
+        # strains) are cell data too.
+        for key, values in solver.state_columns().items():
+            if key not in HISTORY_COLUMNS_2D and key not in cells:
+                cells[key] = values
+        write_polygon_frame(self.folder / name, _solver_outline(solver), b.outline_offsets, cells)
         self.entries.append((t, name))
         write_pvd(self.folder / "series.pvd", self.entries)
         if self.contacts:
@@ -445,7 +457,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 folder / "figure.png",
                 _world_outline(b, x0),
                 b.outline_offsets,
-                _world_outline(b, solver.pos),
+                _solver_outline(solver),
                 b.outline_offsets,
                 disp,
                 title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",

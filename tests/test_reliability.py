@@ -207,8 +207,28 @@ def _dem_restart_case(folder: Path) -> Path:
     return path
 
 
+def _dda_restart_case(folder: Path) -> Path:
+    """The jointed slope (43 blocks) under DDA (E = 10 GPa, undamped: open–close iteration,
+    Δt cuts and sliding on the joints), 3 s, a checkpoint every 100 steps."""
+    text = (CASES / "jointed_slope.toml").read_text(encoding="utf-8")
+    text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
+    text = text.replace('method = "dem"', 'method = "dda"')
+    text = text.replace("duration = 2.0", "duration = 3.0")
+    text = text.replace('damping = { kind = "local", factor = 0.8 }\n', "")
+    text = text.replace(
+        "interval = 0.05",
+        "interval = 0.05\nframe_interval = 0.5\nfigure = false\ncheckpoint = { every_steps = 100 }",
+    )
+    path = folder / "restart_dda.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 #: One entry per solver: a function writing a scene file that runs a few seconds.
-RESTART_CASES = [pytest.param(_dem_restart_case, id="dem")]
+RESTART_CASES = [
+    pytest.param(_dem_restart_case, id="dem"),
+    pytest.param(_dda_restart_case, id="dda"),
+]
 
 
 @pytest.mark.parametrize("make_case", RESTART_CASES)
@@ -254,6 +274,7 @@ def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case):
     except AssertionError as err:
         raise AssertionError(f"{where}: {err}") from None
     summary = json.loads((killed / "summary.json").read_text())
+    # (isim[0] is the step counter in DEM's and DDA's layouts alike)
     assert summary["resumed_from_step"] == at_kill.solver["isim"][K.I_STEP] > 0
 
 

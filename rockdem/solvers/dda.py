@@ -17,12 +17,22 @@ from __future__ import annotations
 import math
 import time as wallclock
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.buffers import ContactBuffer
-from rockdem.contact.layout import CG_GAP, CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
+from rockdem.contact.layout import (
+    CG_GAP,
+    CI_BLOCK_A,
+    CI_BLOCK_B,
+    CI_JOINT,
+    N_CFLAG,
+    N_CGEO,
+    N_CHIST,
+    N_CINT,
+)
 from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.errors import SceneError, SolverError
 from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
@@ -33,6 +43,15 @@ from rockdem.solvers import dda_setup as U
 from rockdem.solvers import dda_step as S
 
 _PAUSED = S.PAUSED
+#: Layout version of :meth:`DdaSolver.checkpoint_state` (bump when its arrays change meaning).
+STATE_VERSION = 1
+#: Solver arrays of fixed shape that are state (everything the next steps read before writing):
+#: block state (positions, F, velocities, stresses, strains, displacements), the scalars (time,
+#: Δt and its cut/regrowth state, penalty after raises, counters), accumulators (energy
+#: ledger), settings changed during the run (the open–close tolerance scale follows penalty
+#: raises), the Verlet reference and world vertices, the last step's solution (first guess of
+#: the next) and the RCM order of the unknowns (it sets the rounding of the direct solve).
+_FIXED_ARRAYS = ("bs", "sim", "isim", "acc", "cfg", "ref", "core_world", "dprev", "order_pos")
 #: Wall-clock length of one compiled chunk when advance() must watch a deadline (s).
 _WALL_CHUNK_S = 0.2
 
@@ -353,6 +372,128 @@ class DdaSolver:
             x = np.full(size, np.nan)
         self.dsol[: self.nu] = x.reshape(self.nu, 6)
 
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """Everything the following steps depend on, as arrays and scalars (copies).
+
+        Taken at a step boundary (after :meth:`advance` returned), restoring it with
+        :meth:`restore_state` into a solver built from the same model continues bit for bit
+        like the run that was not interrupted. Contents: :data:`_FIXED_ARRAYS`, the valid rows
+        of the pair list and of the contact list (geometry, history with the open–close state
+        and bonded flag, see rockdem.contact.layout), and the Python-API point loads. The
+        per-step contact work arrays (``cw``, ``cs``), the system and solver workspaces and the
+        second contact buffer are rewritten before they are read in every step: not state.
+        """
+        b = self.model.blocks
+        nc = int(self.isim[S.I_NCONT])
+        npairs = int(self.isim[S.I_NPAIRS])
+        arrays = {name: getattr(self, name).copy() for name in _FIXED_ARRAYS}
+        # The size a buffer overflow asked for is read only right after that overflow, and
+        # depends on the buffer sizes this process happened to grow to: not state.
+        arrays["isim"][S.I_NEEDED] = 0
+        return {
+            "state_version": STATE_VERSION,
+            "method": self.method,
+            "n_blocks": b.n_blocks,
+            "n_pieces": b.n_pieces,
+            "n_vertices": int(b.vertex_offsets[-1]),
+            "n_unknowns": int(self.nu),
+            "dt": float(self.dt),
+            "kinetic0": float(self.kinetic0),
+            "compute_seconds": float(self.compute_seconds),
+            **arrays,
+            "pairs": self.pairs[:npairs].copy(),
+            "cint": self.buf.cint[:nc].copy(),
+            "cgeo": self.buf.cgeo[:nc].copy(),
+            "chist": self.buf.chist[:nc].copy(),
+            "cflag": self.buf.cflag[:nc].copy(),
+            "pl_block": self.pl_block.copy(),
+            "pl_body": self.pl_body.copy(),
+            "pl_force": self.pl_force.copy(),
+        }
+
+    def restore_state(self, state: Mapping) -> None:
+        """Put back a :meth:`checkpoint_state` taken from a solver of the same model.
+
+        Raises
+        ------
+        SolverError
+            If the state is of another solver, layout version or model size, or an array has
+            the wrong shape or dtype.
+        """
+
+        def scalar(key):
+            if key not in state:
+                raise SolverError(f"checkpoint state has no '{key}'")
+            return np.asarray(state[key]).item()
+
+        if scalar("method") != self.method:
+            raise SolverError(
+                f"checkpoint state is of solver '{scalar('method')}', not '{self.method}'"
+            )
+        if scalar("state_version") != STATE_VERSION:
+            raise SolverError(
+                f"checkpoint state layout version {scalar('state_version')} is not "
+                f"{STATE_VERSION} (written by another rockdem version)"
+            )
+        b = self.model.blocks
+        sizes = {
+            "n_blocks": b.n_blocks,
+            "n_pieces": b.n_pieces,
+            "n_vertices": int(b.vertex_offsets[-1]),
+            "n_unknowns": int(self.nu),
+        }
+        for key, value in sizes.items():
+            if scalar(key) != value:
+                raise SolverError(f"checkpoint state has {key} = {scalar(key)}, model {value}")
+
+        def array(key, shape, dtype):
+            if key not in state:
+                raise SolverError(f"checkpoint state has no '{key}'")
+            a = np.asarray(state[key])
+            if a.dtype != dtype or a.shape != tuple(shape):
+                raise SolverError(
+                    f"checkpoint array '{key}' has shape {a.shape} and dtype {a.dtype}, "
+                    f"expected {tuple(shape)} {np.dtype(dtype)}"
+                )
+            return a
+
+        fixed = {
+            name: array(name, getattr(self, name).shape, getattr(self, name).dtype)
+            for name in _FIXED_ARRAYS
+        }
+        nc = int(fixed["isim"][S.I_NCONT])
+        npairs = int(fixed["isim"][S.I_NPAIRS])
+        if int(fixed["isim"][S.I_PHASE]) != S.PH_STEP:
+            raise SolverError("checkpoint state was taken inside a step (not at a step boundary)")
+        pairs = array("pairs", (npairs, 2), np.int64)
+        rows = {
+            "cint": array("cint", (nc, N_CINT), np.int64),
+            "cgeo": array("cgeo", (nc, N_CGEO), np.float64),
+            "chist": array("chist", (nc, N_CHIST), np.float64),
+            "cflag": array("cflag", (nc, N_CFLAG), np.int8),
+        }
+        n_pl = len(np.atleast_1d(state.get("pl_block", np.zeros(0, np.int64))))
+        loads = {
+            "pl_block": array("pl_block", (n_pl,), np.int64),
+            "pl_body": array("pl_body", (n_pl, 2), np.float64),
+            "pl_force": array("pl_force", (n_pl, 2), np.float64),
+        }
+        for name, a in fixed.items():
+            getattr(self, name)[...] = a
+        if npairs > len(self.pairs):
+            self.pairs = np.zeros((int(1.5 * npairs) + 16, 2), np.int64)
+        self.pairs[:npairs] = pairs
+        if nc > self.buf.capacity:
+            self._grow_contacts(nc)
+        for name, a in rows.items():
+            getattr(self.buf, name)[:nc] = a
+        for name, a in loads.items():
+            setattr(self, name, a.copy())
+        self.dt = scalar("dt")
+        self.kinetic0 = scalar("kinetic0")
+        self.compute_seconds = scalar("compute_seconds")
+
     # ------------------------------------------------------------------ reporting
     def failure_message(self, status: int) -> str:
         b = self.model.blocks
@@ -368,13 +509,62 @@ class DdaSolver:
                 f"'{b.names[ib]}' (material '{mb}') came into contact but no joint law "
                 f"applies: add a [[joint]] with between = ['{ma}', '{mb}'] or a default joint"
             )
+        when = f"at t = {t:.6g} s (step {self.steps})"
+        dt_try = f"dt = {self.sim[S.S_DT_TRY]:.3g} s"
         if status == S.UNSTABLE_NAN:
+            k = int(self.isim[S.I_BAD_BLOCK])
+            bad_rows = np.nonzero(~np.all(np.isfinite(self.bs), axis=1))[0]
+            if len(bad_rows):
+                k = int(bad_rows[0])
+                row = self.bs[k]
+                parts = {
+                    "position": row[B.BS_X : B.BS_TH + 1],
+                    "deformation": row[B.BS_F11 : B.BS_F22 + 1],
+                    "velocity": row[B.BS_V : B.BS_V + 6],
+                    "stress": row[B.BS_SXX : B.BS_SXY + 1],
+                    "strain": row[B.BS_EXX : B.BS_GXY + 1],
+                }
+                what = ", ".join(n for n, v in parts.items() if not np.all(np.isfinite(v)))
+                return (
+                    f"{when} the {what} of block '{b.names[k]}' is not finite: the run is "
+                    "numerically unstable"
+                )
+            who = f" (block '{b.names[k]}')" if 0 <= k < b.n_blocks else ""
             return (
-                f"at t = {t:.6g} s (step {self.steps}) the DDA system could not be solved "
-                f"even after {U.MAX_CUTS} time-step cuts (dt = {self.sim[S.S_DT_TRY]:.3g} s): "
-                "not positive definite or not finite — check the penalty and the materials"
+                f"{when} the DDA system could not be solved{who} even after {U.MAX_CUTS} "
+                f"time-step cuts ({dt_try}): not positive definite or not finite — check the "
+                "penalty and the materials"
             )
-        return f"status {status}"
+        if status == S.UNSTABLE_OVERLAP:
+            ia = self.buf.cint[bad, CI_BLOCK_A]
+            ib = self.buf.cint[bad, CI_BLOCK_B]
+            ratio = float(self.sim[S.S_BAD_VALUE])
+            head = (
+                f"{when} the penetration between blocks '{b.names[ia]}' and '{b.names[ib]}' "
+                f"reached {ratio:.3g} of the smaller block's size (limit {U.OVERLAP_LIMIT:g})"
+            )
+            if self.steps == 0:
+                return (
+                    f"{head} at the start: the blocks were placed inside one another (the "
+                    "[contact] max_initial_overlap let it through); move them apart"
+                )
+            return (
+                f"{head} with the penalty at its cap ({self.sim[S.S_PENALTY]:.3g} x E): the "
+                "contact penalty is far too low for the loads"
+            )
+        if status == S.UNSTABLE_OCI:
+            who = ""
+            if 0 <= bad < int(self.isim[S.I_NCONT]):
+                ia = self.buf.cint[bad, CI_BLOCK_A]
+                ib = self.buf.cint[bad, CI_BLOCK_B]
+                who = f" (e.g. the contact between blocks '{b.names[ia]}' and '{b.names[ib]}')"
+            return (
+                f"{when} the open-close iteration did not converge: contacts still open and "
+                f"close{who} after {self.model.scene.solver.max_oci_iterations} iterations "
+                f"and {U.MAX_CUTS} time-step cuts ({dt_try}); raise [solver] "
+                "max_oci_iterations or lower dt"
+            )
+        return f"{when} status {status}"
 
     def energy(self) -> dict:
         """Energy ledger (J per m thickness) at the last accepted step.
@@ -529,11 +719,6 @@ class DdaSolver:
                 f"(max_penetration = {self.model.scene.solver.max_penetration:g} of the block "
                 f"size) at t = {self.sim[S.S_RAISE_T]:.4g} s: penalty raised "
                 f"{led['penalty_raises']} time(s) to {led['penalty_factor']:.3g} x E"
-            )
-        if led["oci_unconverged_steps"]:
-            notes.append(
-                f"{led['oci_unconverged_steps']} step(s) accepted without open-close "
-                f"convergence after {U.MAX_CUTS} time-step cuts"
             )
         for n in notes:
             if n not in self.model.warnings:

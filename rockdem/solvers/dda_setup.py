@@ -49,6 +49,9 @@ MAX_CUTS = 12
 FN_TOLERANCE = 1e-3
 #: Default largest step (s) when the scene gives no dt.
 DEFAULT_DT_MAX = 0.01
+#: Runaway overlap: a contact penetration beyond this fraction of the smaller block's size √area
+#: (at the start, or with the penalty at its cap) stops the run as unstable (DEM's limit too).
+OVERLAP_LIMIT = 0.5
 #: Largest skyline (direct solver) in bytes before the run stops and suggests "cg".
 MAX_PROFILE_BYTES = 2e9
 
@@ -197,4 +200,5 @@ def config(model, settings, det_tol, cell) -> np.ndarray:
     cfg[S.C_MAX_CUTS] = MAX_CUTS
     cfg[S.C_FN_TOL] = FN_TOLERANCE
     cfg[S.C_CG_SGS] = 1.0 if s.cg_preconditioner == "sgs" else 0.0
+    cfg[S.C_OVL_LIMIT] = OVERLAP_LIMIT
     return cfg

@@ -42,9 +42,16 @@ CONTACT_OVERFLOW = 1
 PAIR_OVERFLOW = 2
 SCRATCH_OVERFLOW = 3
 UNSTABLE_NAN = 4
+#: A penetration beyond ``cfg[C_OVL_LIMIT]`` × the smaller block size that the penalty raise
+#: cannot cure (penalty at its cap), or blocks placed inside one another at the start.
+UNSTABLE_OVERLAP = 5
 NO_LAW = 6
 EQUILIBRIUM = 7
 PAUSED = 9
+#: Open–close iteration still changing contacts between open and closed after the last Δt cut.
+UNSTABLE_OCI = 10
+#: Statuses that end a run as "unstable" (the solver holds the state at the failing step's start).
+UNSTABLE = (UNSTABLE_NAN, UNSTABLE_OVERLAP, NO_LAW, UNSTABLE_OCI)
 PROFILE_OVERFLOW = 20
 COO_OVERFLOW = 21
 NEED_SOLVE = 22
@@ -70,8 +77,9 @@ SOLVER_DIRECT, SOLVER_CG, SOLVER_SPLU = range(3)
     S_RAISE_RATIO,
     S_WORST_RATIO,
     S_DT_PREV,
-) = range(12)
-N_SIM = 12
+    S_BAD_VALUE,
+) = range(13)
+N_SIM = 13
 # int64 counters `isim`.
 (
     I_STEP,
@@ -102,8 +110,9 @@ N_SIM = 12
     I_SOLVE_FAIL,
     I_SLIP_CAPPED,
     I_CAPPED,
-) = range(28)
-N_ISIM = 28
+    I_BAD_BLOCK,
+) = range(29)
+N_ISIM = 29
 # float64 accumulators `acc` (J per m unless noted).
 (
     A_KINETIC,
@@ -146,8 +155,9 @@ N_ACC = 14
     C_MAX_CUTS,
     C_FN_TOL,
     C_CG_SGS,
-) = range(22)
-N_CFG = 22
+    C_OVL_LIMIT,
+) = range(23)
+N_CFG = 23
 
 
 @njit(cache=True)
@@ -200,6 +210,52 @@ def _finite(dsol, nu):
             if not abs(dsol[u, k]) < 1e300:
                 return False
     return True
+
+
+@njit(cache=True)
+def _fail_nan(isim, dsol, nu, ublk, order_pos, pivot_row):
+    """Name the block of a failed solve: the first whose solution is not finite, else the one
+    owning the non-positive pivot ``pivot_row`` (≥ 0, RCM order) of the direct solver."""
+    isim[I_BAD] = -1
+    isim[I_BAD_BLOCK] = -1
+    for u in range(nu):
+        for k in range(6):
+            if not abs(dsol[u, k]) < 1e300:
+                isim[I_BAD_BLOCK] = ublk[u]
+                isim[I_PHASE] = PH_STEP
+                return
+    if pivot_row >= 0:
+        for u in range(nu):
+            if order_pos[u] == pivot_row // 6:
+                isim[I_BAD_BLOCK] = ublk[u]
+    isim[I_PHASE] = PH_STEP
+
+
+@njit(cache=True)
+def _flipping_contact(nc, cw, cs):
+    """The contact that still opens or closes with the largest |gap| (−1: none)."""
+    who = -1
+    worst = -1.0
+    for c in range(nc):
+        used = cs[c, C.CS_CODE1]
+        new = cs[c, C.CS_CODE]
+        if used != new and (used == C.OPEN) != (new == C.OPEN):
+            g = abs(cw[c, C.CW_GAP1])
+            if g > worst:
+                worst = g
+                who = c
+    return who
+
+
+@njit(cache=True)
+def _deep_overlap(nc, cw, pen_ratio, limit):
+    """Contact whose start-of-step overlap exceeds ``limit`` × the smaller block size √area
+    (−1: none), and that ratio."""
+    for c in range(nc):
+        ratio = -cw[c, C.CW_GAP0] * pen_ratio / cw[c, C.CW_PLIM]
+        if ratio > limit:
+            return c, ratio
+    return -1, 0.0
 
 
 @njit(cache=True)
@@ -290,8 +346,9 @@ def run_chunk(
     status : int
         OK, EQUILIBRIUM, PAUSED (``steps`` reached ``step_limit`` ≥ 0), a buffer overflow
         (the driver grows it and calls again), NEED_SOLVE (the driver solves the COO system
-        into ``dsol`` and calls again), NO_LAW or UNSTABLE_NAN (``isim[I_BAD]`` names the
-        contact or block; the state is the last accepted one).
+        into ``dsol`` and calls again), NO_LAW, UNSTABLE_OVERLAP, UNSTABLE_OCI (``isim[I_BAD]``
+        names the contact) or UNSTABLE_NAN (``isim[I_BAD_BLOCK]`` the block, −1 if unknown);
+        the state is the last accepted one, at a step boundary.
     swapped : int
         1 when the current contact arrays ended in the second buffer set.
     """
@@ -384,6 +441,13 @@ def run_chunk(
             for c in range(nc):
                 if cint[c, CI_JOINT] < 0:
                     cs[c, C.CS_CODE0] = C.OPEN
+            bad, ratio = _deep_overlap(nc, cw, cfg[C_PEN_RATIO], cfg[C_OVL_LIMIT])
+            if bad >= 0:
+                # Blocks placed inside one another (or pushed in while the penalty was at its
+                # cap): no penalty step can resolve it faithfully.
+                isim[I_BAD] = bad
+                sim[S_BAD_VALUE] = ratio
+                return UNSTABLE_OVERLAP, swapped
             isim[I_CUTS_STEP] = 0
             isim[I_PHASE] = PH_SETUP
             continue
@@ -441,6 +505,7 @@ def run_chunk(
             )
             solver = cfg[C_SOLVER]
             ok = True
+            st = -1
             if solver == SOLVER_SPLU:
                 n = L.to_coo(nu, kd, nc, cs, kx, xact, coo_r, coo_c, coo_v)
                 if n < 0:
@@ -489,7 +554,8 @@ def run_chunk(
             if not ok or not _finite(dsol, nu):
                 isim[I_SOLVE_FAIL] += 1
                 if not _cut(sim, isim, cfg):
-                    isim[I_BAD] = -1
+                    pivot = st if solver == SOLVER_DIRECT and st >= 0 else -1
+                    _fail_nan(isim, dsol, nu, ublk, order_pos, pivot)
                     return UNSTABLE_NAN, swapped
                 continue
             isim[I_PHASE] = PH_EVAL
@@ -499,7 +565,7 @@ def run_chunk(
         if not _finite(dsol, nu):
             isim[I_SOLVE_FAIL] += 1
             if not _cut(sim, isim, cfg):
-                isim[I_BAD] = -1
+                _fail_nan(isim, dsol, nu, ublk, order_pos, -1)
                 return UNSTABLE_NAN, swapped
             continue
         changes, fn_change, n_oc = C.evaluate_contacts(
@@ -520,6 +586,7 @@ def run_chunk(
         for c in range(nc):
             if cint[c, CI_JOINT] < 0 and cs[c, C.CS_CODE] != C.OPEN:
                 isim[I_BAD] = c
+                isim[I_PHASE] = PH_STEP
                 return NO_LAW, swapped
         isim[I_ITER] += 1
         it = isim[I_ITER]
@@ -533,6 +600,9 @@ def run_chunk(
                 if _cut(sim, isim, cfg):
                     continue
                 isim[I_UNCONVERGED] += 1
+                isim[I_BAD] = _flipping_contact(nc, cw, cs)
+                isim[I_PHASE] = PH_STEP
+                return UNSTABLE_OCI, swapped
             for c in range(nc):
                 cs[c, C.CS_CODE] = cs[c, C.CS_CODE1]
             isim[I_FINAL] = 2
@@ -557,11 +627,12 @@ def run_chunk(
             isim[I_OCI_CUTS] += 1
             if _cut(sim, isim, cfg):
                 continue
-            # Cut budget spent: accept the last solve with the states it was made with.
-            for c in range(nc):
-                cs[c, C.CS_CODE] = cs[c, C.CS_CODE1]
+            # Cut budget spent: contacts still open and close at Δt × DT_CUT^MAX_CUTS — the
+            # step has no consistent contact state; stop with the start of the step kept.
             isim[I_UNCONVERGED] += 1
-            converged = True
+            isim[I_BAD] = _flipping_contact(nc, cw, cs)
+            isim[I_PHASE] = PH_STEP
+            return UNSTABLE_OCI, swapped
         if not converged:
             isim[I_PHASE] = PH_ASSEMBLE
             continue
@@ -591,6 +662,12 @@ def run_chunk(
             sim[S_PENALTY] = p_new
             isim[I_PHASE] = PH_SETUP
             continue
+        if pen * cfg[C_PEN_RATIO] > cfg[C_OVL_LIMIT]:
+            # The penalty is at its cap and the penetration is a sizeable part of a block.
+            isim[I_BAD] = _pc
+            sim[S_BAD_VALUE] = pen * cfg[C_PEN_RATIO]
+            isim[I_PHASE] = PH_STEP
+            return UNSTABLE_OVERLAP, swapped
         # ---------------------------------------------------------------- accept
         dt = sim[S_DT_TRY]
         algo_fp, work_pl = B.point_terms_work(
