@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -356,3 +357,35 @@ def test_dem_frames_are_unchanged_by_the_generic_cell_columns(tmp_path):
     assert set(mesh.cell_data) == {
         "block_id", "kind", "material", "displacement", "velocity", "rotation", "omega",
     }  # fmt: skip
+
+
+def test_runaway_kinetic_energy_stops_naming_the_block(tmp_path, monkeypatch):
+    """A spin of 1e4 rad/s given to a resting block after the solver was built (so the energy
+    ledger has no source for it): the first step's kinetic energy is far above 10 × the energy
+    available; the run stops unstable after that step naming the block, keeping that step's
+    state (the first past the limit: finite, readable)."""
+    sc = scene(stack_blocks(3), duration=0.1)
+
+    def spin(s):
+        s.bs[2, B.BS_V + 2] = 1e4
+
+    r = _run_tweaked(monkeypatch, sc, tmp_path, spin)
+    assert r.status == "unstable" and r.summary["steps"] == 1
+    msg = r.summary["message"]
+    assert "kinetic energy reached" in msg and "energy available" in msg
+    assert "block 'b1' moves fastest" in msg
+    value = float(re.search(r"reached ([0-9.e+-]+) J/m", msg).group(1))
+    limit = float(re.search(r"limit ([0-9.e+-]+) J/m", msg).group(1))
+    assert value > 1e3 * limit
+    _assert_last_good_state(tmp_path, r.summary)
+
+
+def test_stable_runs_never_trip_the_energy_check():
+    """The bound leaves ample room in ordinary DDA runs: impacts, sliding, driven base (V3 N2)."""
+    from dda_common import newmark_scene
+
+    for sc in (_tumbling_stack(), newmark_scene("N2")[0], scene(stack_blocks(20), duration=1.0)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = rockdem.run(sc)
+        assert r.status == "completed", r.summary["message"]

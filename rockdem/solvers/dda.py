@@ -158,6 +158,7 @@ class DdaSolver:
         self.acc = np.zeros(S.N_ACC)
         self.cfg = U.config(model, self.settings, self.det_tol, cell)
         self.kinetic0 = self._kinetic()
+        self.cfg[S.C_KINETIC0] = self.kinetic0
         self.compute_seconds = 0.0
         self._check_initial_contacts()
 
@@ -551,6 +552,16 @@ class DdaSolver:
             return (
                 f"{head} with the penalty at its cap ({self.sim[S.S_PENALTY]:.3g} x E): the "
                 "contact penalty is far too low for the loads"
+            )
+        if status == S.UNSTABLE_ENERGY:
+            k = int(self.isim[S.I_BAD_BLOCK])
+            who = f"; block '{b.names[k]}' moves fastest" if 0 <= k < b.n_blocks else ""
+            return (
+                f"{when} the kinetic energy reached "
+                f"{self.sim[S.S_BAD_VALUE]:.4g} J/m, more than {U.KE_FACTOR:g} x the energy "
+                "available (initial kinetic + potential energy released + boundary and "
+                f"penalty-raise work, limit {self.sim[S.S_BAD_LIMIT]:.4g} J/m){who}: the run is "
+                f"numerically unstable ({dt_try})"
             )
         if status == S.UNSTABLE_OCI:
             who = ""

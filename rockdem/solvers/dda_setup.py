@@ -52,6 +52,10 @@ DEFAULT_DT_MAX = 0.01
 #: Runaway overlap: a contact penetration beyond this fraction of the smaller block's size √area
 #: (at the start, or with the penalty at its cap) stops the run as unstable (DEM's limit too).
 OVERLAP_LIMIT = 0.5
+#: Runaway kinetic energy: a step whose kinetic energy exceeds this multiple of the energy
+#: available (DEM's factor), plus a floor ½ Σ m (KE_FLOOR_SPEED × size / dt)².
+KE_FACTOR = 10.0
+KE_FLOOR_SPEED = 1e-9
 #: Largest skyline (direct solver) in bytes before the run stops and suggests "cg".
 MAX_PROFILE_BYTES = 2e9
 
@@ -201,4 +205,9 @@ def config(model, settings, det_tol, cell) -> np.ndarray:
     cfg[S.C_FN_TOL] = FN_TOLERANCE
     cfg[S.C_CG_SGS] = 1.0 if s.cg_preconditioner == "sgs" else 0.0
     cfg[S.C_OVL_LIMIT] = OVERLAP_LIMIT
+    cfg[S.C_KE_FACTOR] = KE_FACTOR
+    b = model.blocks
+    free = b.kind == FREE
+    speed = KE_FLOOR_SPEED * np.sqrt(b.area[free]) / settings["dt_max"]
+    cfg[S.C_KE_FLOOR] = 0.5 * float(np.sum(b.mass[free] * speed * speed))
     return cfg

@@ -48,10 +48,15 @@ UNSTABLE_OVERLAP = 5
 NO_LAW = 6
 EQUILIBRIUM = 7
 PAUSED = 9
+#: The kinetic energy of an accepted step exceeds ``cfg[C_KE_FACTOR]`` × the energy available
+#: (initial kinetic + the most potential energy released + the most boundary and penalty-raise
+#: work so far) + a floor: a numerical blow-up (the implicit scheme itself only dissipates); the
+#: state kept is that step's, the first past the limit.
+UNSTABLE_ENERGY = 8
 #: Open–close iteration still changing contacts between open and closed after the last Δt cut.
 UNSTABLE_OCI = 10
 #: Statuses that end a run as "unstable" (the solver holds the state at the failing step's start).
-UNSTABLE = (UNSTABLE_NAN, UNSTABLE_OVERLAP, NO_LAW, UNSTABLE_OCI)
+UNSTABLE = (UNSTABLE_NAN, UNSTABLE_OVERLAP, UNSTABLE_ENERGY, NO_LAW, UNSTABLE_OCI)
 PROFILE_OVERFLOW = 20
 COO_OVERFLOW = 21
 NEED_SOLVE = 22
@@ -78,8 +83,9 @@ SOLVER_DIRECT, SOLVER_CG, SOLVER_SPLU = range(3)
     S_WORST_RATIO,
     S_DT_PREV,
     S_BAD_VALUE,
-) = range(13)
-N_SIM = 13
+    S_BAD_LIMIT,
+) = range(14)
+N_SIM = 14
 # int64 counters `isim`.
 (
     I_STEP,
@@ -129,8 +135,10 @@ N_ISIM = 29
     A_RATIO,
     A_MEAN_FORCE,
     A_FIXED,
-) = range(14)
-N_ACC = 14
+    A_MAX_RELEASED,
+    A_MAX_WORK,
+) = range(16)
+N_ACC = 16
 # float64 settings `cfg`.
 (
     C_GX,
@@ -156,8 +164,11 @@ N_ACC = 14
     C_FN_TOL,
     C_CG_SGS,
     C_OVL_LIMIT,
-) = range(23)
-N_CFG = 23
+    C_KINETIC0,
+    C_KE_FACTOR,
+    C_KE_FLOOR,
+) = range(26)
+N_CFG = 26
 
 
 @njit(cache=True)
@@ -245,6 +256,23 @@ def _flipping_contact(nc, cw, cs):
                 worst = g
                 who = c
     return who
+
+
+@njit(cache=True)
+def _most_kinetic(bs, ublk, mw):
+    """The block with the largest kinetic energy ½ vᵀ M v (−1: none)."""
+    worst = -1
+    best = -1.0
+    for u in range(ublk.shape[0]):
+        b = ublk[u]
+        ke = 0.0
+        for i in range(6):
+            for j in range(6):
+                ke += 0.5 * mw[u, 6 * i + j] * bs[b, B.BS_V + i] * bs[b, B.BS_V + j]
+        if ke > best:
+            best = ke
+            worst = b
+    return worst
 
 
 @njit(cache=True)
@@ -733,6 +761,20 @@ def run_chunk(
         if it > isim[I_OCI_MAX]:
             isim[I_OCI_MAX] = it
         isim[I_PHASE] = PH_STEP
+        # Runaway kinetic energy, on the accepted state (the step's boundary work is known only
+        # once it is committed): this state is the first one past the limit.
+        if -potential > acc[A_MAX_RELEASED]:
+            acc[A_MAX_RELEASED] = -potential
+        work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK]
+        if work_in > acc[A_MAX_WORK]:
+            acc[A_MAX_WORK] = work_in
+        source = cfg[C_KINETIC0] + acc[A_MAX_RELEASED] + acc[A_MAX_WORK]
+        limit = cfg[C_KE_FACTOR] * source + cfg[C_KE_FLOOR]
+        if not acc[A_KINETIC] <= limit:
+            isim[I_BAD_BLOCK] = _most_kinetic(bs, ublk, mw)
+            sim[S_BAD_VALUE] = acc[A_KINETIC]
+            sim[S_BAD_LIMIT] = limit
+            return UNSTABLE_ENERGY, swapped
         if _needs_rebuild(bs, ref, radius, ublk, 0.5 * cfg[C_MARGIN]):
             isim[I_REBUILD] = 1
         if cfg[C_QUASI] != 0.0 and isim[I_STEP] > 10 and acc[A_RATIO] < cfg[C_UNBAL_RATIO]:
