@@ -1,6 +1,7 @@
 """DDA cost: time per step and per open–close iteration for N = 2, 1e2, 1e3, 1e4 blocks.
 
     python benchmarks/dda_scaling.py [--quick] [--sizes 2,100,1000,10000]
+    python benchmarks/dda_scaling.py --checkpoint 10000   # cost of one checkpoint (issue 7)
 
 Models: N = 2 is the V1 incline (fixed base + a 2 m × 1 m block sliding, validation/
 dda_common.py); N ≥ 100 is a running-bond wall of 2 m × 1 m bricks, √N × √N, on a fixed base
@@ -107,11 +108,53 @@ def print_table(rows: list[dict]) -> None:
         print("  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)))
 
 
+def checkpoint_cost(n: int, repeats: int = 3) -> int:
+    """Time ``checkpoint_state()`` + the atomic ``write_checkpoint`` of the N-block wall after
+    its first step, against the default interval between checkpoints (60 s of wall time)."""
+    import statistics
+    import tempfile
+
+    from rockdem.io.checkpoint import write_checkpoint
+
+    s = DdaSolver(build_model(model_for(n, "cg")))
+    w0 = time.perf_counter()
+    s.advance(100.0, pause_step=1)
+    step_s = time.perf_counter() - w0
+    fingerprint = ("0" * 64, "{}")
+    times, size = [], 0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "checkpoint.npz"
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            state = s.checkpoint_state()
+            write_checkpoint(path, fingerprint=fingerprint, method="dda", run={}, solver=state)
+            times.append(time.perf_counter() - t0)
+        size = path.stat().st_size
+    med = statistics.median(times)
+    print(f"DDA checkpoint, {s.model.blocks.n_blocks} blocks, "
+          f"{int(s.isim[0])} step(s), {len(s.contacts()['gap'])} contacts")  # fmt: skip
+    print(f"  file {size / 1e6:.2f} MB; checkpoint_state + write: best {min(times) * 1e3:.1f} ms, "
+          f"median {med * 1e3:.1f} ms; first step {step_s:.2f} s wall")  # fmt: skip
+    verdict = "met" if med / 60.0 <= 0.05 else "NOT met"
+    print(f"  at the default interval (60 s): {100 * med / 60.0:.3f} % of the wall time "
+          f"(target <= 5 %) -> {verdict}")  # fmt: skip
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="N = 2 and 100 only, fewer steps")
     p.add_argument("--sizes", default=None, help="comma-separated N (default 2,100,1000,10000)")
+    p.add_argument(
+        "--checkpoint",
+        type=int,
+        default=None,
+        metavar="N",
+        help="only measure the cost of one checkpoint of the N-block wall (issue 7)",
+    )
     args = p.parse_args(argv)
+    if args.checkpoint:
+        return checkpoint_cost(args.checkpoint)
     sizes = [int(x) for x in args.sizes.split(",")] if args.sizes else (
         [2, 100] if args.quick else [2, 100, 1000, 10000]
     )  # fmt: skip

@@ -389,3 +389,21 @@ def test_stable_runs_never_trip_the_energy_check():
             warnings.simplefilter("ignore")
             r = rockdem.run(sc)
         assert r.status == "completed", r.summary["message"]
+
+
+def test_repeat_dda_runs_are_byte_identical(tmp_path):
+    """Determinism: the same DDA scene twice gives byte-identical history.csv and frames, and
+    the same summary apart from the execution fields."""
+    from test_reliability import _frames, _summary_without_execution
+
+    sc = _tumbling_stack(duration=0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        runner.run(sc, out=tmp_path / "a")
+        runner.run(sc, out=tmp_path / "b")
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert (a / "history.csv").read_bytes() == (b / "history.csv").read_bytes()
+    assert _frames(a) == _frames(b)
+    assert _summary_without_execution(a / "summary.json") == _summary_without_execution(
+        b / "summary.json"
+    )
