@@ -407,3 +407,23 @@ def test_repeat_dda_runs_are_byte_identical(tmp_path):
     assert _summary_without_execution(a / "summary.json") == _summary_without_execution(
         b / "summary.json"
     )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known DDA weakness (measured): the jointed slope with max_oci_iterations = 20 "
+    "creates energy through friction (friction_dissipated = -1.8e6 J/m by step 10) and is "
+    "stopped by the runaway energy check at t = 0.041 s; with dda_contacts.PIN_AFTER raised "
+    "to 1000 (no contact pinned) it completes, so the pinning rules (no re-lock, sliding "
+    "direction kept) are the likely cause; at the default cap 10 it completes",
+)
+def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
+    text = (Path(__file__).resolve().parents[1] / "cases" / "jointed_slope.toml").read_text()
+    text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
+    text = text.replace('method = "dem"', 'method = "dda"\nmax_oci_iterations = 20')
+    text = text.replace("duration = 2.0", "duration = 1.0")  # dt = 0.01 s
+    text = text.replace('damping = { kind = "local", factor = 0.8 }\n', "")
+    path = tmp_path / "slope.toml"
+    path.write_text(text, encoding="utf-8")
+    r = rockdem.run(rockdem.load_scene(path))
+    assert r.status == "completed", r.summary["message"]
