@@ -33,10 +33,13 @@ velocities are dropped (a static factor of safety). A scene without gravity is r
 
    *unstable* when ``disp`` > ``fail_displacement`` (the slope has moved), or when the motion
    does not decay: ``inc`` > ``creep`` in three consecutive windows, each at least ``decay`` ×
-   the one before (an accelerating DEM block; a DDA static block creeping at a constant rate);
+   the one before (an accelerating DEM block; a DDA static block creeping at a constant rate),
 
-   *stable* when ``inc`` ≤ ``creep`` and the unbalanced-force ratio (largest unbalanced force /
-   mean contact force, the solver's own) ≤ ``ratio_limit``;
+   or when the unbalanced-force ratio (largest unbalanced force / mean contact force, the
+   solver's own) stays above ``ratio_limit`` in three consecutive windows, each at least
+   ``decay`` × the one before (a net force that does not go away accelerates the blocks);
+
+   *stable* when ``inc`` ≤ ``creep`` and the unbalanced-force ratio ≤ ``ratio_limit``;
 
    *undecided* after ``trial_windows`` windows: counted unstable (the factor can only come out
    low, never high), and said so in the trial table.
@@ -437,6 +440,14 @@ def _run_trial(model, table_settle, table_trial, judge, cfg: FosSettings, window
                 and incs[-2] >= cfg.decay * incs[-3]
             ):
                 verdict = "moving (not decaying)"
+                break
+            if (
+                len(ratios) >= 3
+                and min(ratios[-3:]) > cfg.ratio_limit
+                and ratios[-1] >= cfg.decay * ratios[-2]
+                and ratios[-2] >= cfg.decay * ratios[-3]
+            ):
+                verdict = "unbalanced (not decaying)"
                 break
             if inc <= cfg.creep and ratios[-1] <= cfg.ratio_limit:
                 verdict, stable = "at rest", True
