@@ -7,6 +7,8 @@ Quick use::
     scene = rockdem.load_scene("cases/sliding_block.toml")
     result = rockdem.run(scene, out="out/sliding_block")
     result.summary["status"], result.history["block"]["x"]
+    fos = rockdem.factor_of_safety("cases/v2_planar_slide.toml", joints=["plane"])
+    fos.factor, fos.bracket
 
 Units are SI throughout: m, kg, s, Pa; joint stiffness in Pa/m; 2D quantities per metre of
 thickness; angles in degrees in scene files.
@@ -47,6 +49,14 @@ def run(scene, out=None, progress=None):
     return _run(scene, out=out, progress=progress)
 
 
+def factor_of_safety(scene, joints=None, solver=None, tolerance=None, out=None, **kw):
+    """Factor of safety of ``scene`` by strength reduction; see
+    :func:`rockdem.fos.factor_of_safety` (returns a :class:`rockdem.fos.FosResult`)."""
+    from rockdem.fos import factor_of_safety as _fos
+
+    return _fos(scene, joints=joints, solver=solver, tolerance=tolerance, out=out, **kw)
+
+
 __all__ = [
     "Block",
     "Contact",
@@ -64,6 +74,7 @@ __all__ = [
     "Solver",
     "SolverError",
     "UnstableRunError",
+    "factor_of_safety",
     "load_scene",
     "run",
     "scene_from_dict",

@@ -1,8 +1,16 @@
-"""Command line: ``rockdem run SCENE.toml [--out DIR] [--resume]``.
+"""Command line.
 
-Exit codes: 0 success (status completed or equilibrium), 2 input error (one line starting with
-``error:`` naming the file, key or block), 3 the run became unstable (the message says what
-happened; outputs up to the last good state are written).
+``rockdem run SCENE.toml [--out DIR] [--resume]``
+    Run a scene. Exit codes: 0 success (status completed or equilibrium), 2 input error (one
+    line starting with ``error:`` naming the file, key or block), 3 the run became unstable
+    (the message says what happened; outputs up to the last good state are written).
+``rockdem fos SCENE.toml [--out DIR] [--joints NAME ...] [--solver dem|dda] [--tolerance F]``
+    Factor of safety by strength reduction (:mod:`rockdem.fos`): prints the factor with its
+    bracket and the trial table, writes ``fos.json`` and ``fos.png``. Exit 0 with a factor,
+    2 input error, 4 no factor found in the search range (stable or unstable throughout).
+``rockdem validate [--full] [--only NAME ...]``
+    Run the validation suite (:mod:`rockdem.validate`) and print one table; exit 1 if a row
+    fails.
 """
 
 from __future__ import annotations
@@ -30,6 +38,32 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    f = sub.add_parser("fos", help="factor of safety by strength reduction")
+    f.add_argument("scene", help="scene file (.toml)")
+    f.add_argument("--out", help="output folder (default: out/<scene file stem>_fos)")
+    f.add_argument(
+        "--joints",
+        nargs="+",
+        metavar="NAME",
+        help="[[joint]] names whose strength is reduced (default: all joints)",
+    )
+    f.add_argument(
+        "--solver", choices=("dem", "dda"), help="default: the scene's [solver] method"
+    )
+    f.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.01,
+        help="final bracket width on the factor (absolute, default 0.01)",
+    )
+    f.add_argument("--start", type=float, default=1.0, help="first trial factor (default 1)")
+    f.add_argument("--quiet", action="store_true", help="print only the factor line")
+    v = sub.add_parser("validate", help="run the validation suite and print one table")
+    v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
+    v.add_argument(
+        "--only", nargs="+", metavar="NAME", help="run only these suites (see --list)"
+    )
+    v.add_argument("--list", action="store_true", help="list the suites and exit")
     return p
 
 
@@ -58,6 +92,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         _parser().print_help()
         return 2
+    if args.command == "fos":
+        return _fos(args)
+    if args.command == "validate":
+        from rockdem.validate import main as validate_main
+
+        return validate_main(full=args.full, only=args.only, list_only=args.list)
     try:
         from rockdem import load_scene
         from rockdem.runner import run
@@ -89,6 +129,41 @@ def main(argv: list[str] | None = None) -> int:
         _print_summary(s)
         print(f"  outputs in {out}/")
     return 0
+
+
+def _fos(args) -> int:
+    from rockdem.fos import FosSettings, factor_of_safety
+
+    def echo(t) -> None:
+        if not args.quiet:
+            print(
+                f"  trial F = {t.factor:.4f}: {'stable' if t.stable else 'unstable'} "
+                f"({t.verdict}, {t.wall_s:.1f} s)",
+                flush=True,
+            )
+
+    out = args.out or str(Path("out") / f"{Path(args.scene).stem}_fos")
+    try:
+        from rockdem import load_scene
+
+        scene = load_scene(args.scene)
+        settings = FosSettings(tolerance=args.tolerance, start=args.start)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = factor_of_safety(
+                scene, joints=args.joints, solver=args.solver, out=out, settings=settings,
+                echo=echo,
+            )  # fmt: skip
+    except RockdemError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(result.headline())
+    if not args.quiet:
+        print(result.table())
+        for note in result.notes:
+            print(f"  note: {note}")
+        print(f"  outputs in {out}/ (fos.json, fos.png)")
+    return 0 if result.factor is not None else 4
 
 
 if __name__ == "__main__":
