@@ -77,7 +77,7 @@ REDUCED_PARAMS = {
         "tan": ("friction", "residual_friction"),
         "linear": ("cohesion", "tension", "residual_cohesion", "residual_tension"),
     },
-    "bilinear_coulomb": {
+    "bilinear-coulomb": {
         "tan": ("friction", "friction_high", "residual_friction", "residual_friction_high"),
         "linear": ("cohesion", "tension", "residual_cohesion", "residual_tension"),
     },
@@ -294,7 +294,7 @@ def reduced_params(law: str, params: dict, factor: float) -> dict:
     Parameters
     ----------
     law : str
-        Law name (``coulomb`` or ``bilinear_coulomb``).
+        Law name (``coulomb`` or ``bilinear-coulomb``).
     params : dict
         Validated parameters (defaults filled in), angles in degrees, stresses in Pa.
     factor : float

@@ -65,17 +65,18 @@ def test_bilinear_envelope_is_divided_exactly():
 
     p = rockdem.Joint(
         name="j",
-        law="bilinear_coulomb",
+        law="bilinear-coulomb",
         params=dict(kn=1e9, ks=1e9, friction=40.0, friction_high=25.0, cohesion=2e4,
                     transition_stress=1e6),
     ).params  # fmt: skip
-    r = reduced_params("bilinear_coulomb", p, 1.6)
+    r = reduced_params("bilinear-coulomb", p, 1.6)
     assert r["transition_stress"] == 1e6
     t1, t2 = (math.tan(math.radians(r[k])) for k in ("friction", "friction_high"))
     assert t1 == pytest.approx(math.tan(math.radians(40)) / 1.6)
     assert t2 == pytest.approx(math.tan(math.radians(25)) / 1.6)
     assert r["cohesion"] == pytest.approx(2e4 / 1.6)
-    get_law("bilinear_coulomb").validate(r, "reduced")  # still a valid parameter set
+    given = {k: v for k, v in r.items() if v is not None}
+    get_law("bilinear-coulomb").validate(given, "reduced")  # still a valid parameter set
 
 
 @pytest.mark.parametrize("method", ["dem", "dda"])
@@ -139,11 +140,11 @@ def test_laws_without_a_strength_factor_are_refused():
     sc.joints = [
         rockdem.Joint(
             name="rough",
-            law="barton_bandis",
+            law="barton-bandis",
             params=dict(jrc=10.0, jcs=50e6, residual_friction=30.0, kni=1e10, vm=1e-3, ks=1e10),
         )
     ]
-    with pytest.raises(FosError, match="'rough' uses law 'barton_bandis'.*--joints"):
+    with pytest.raises(FosError, match="'rough' uses law 'barton-bandis'.*--joints"):
         factor_of_safety(sc)
 
 

@@ -10,8 +10,10 @@ Tables (VALIDATION.md tolerances):
    branch; until they exist the rows are reported as skipped (info rows, never passing).
 2. V4 Goodman–Bray (cases/v4_goodman_bray.toml, φ = 45°): φ_crit = atan(tan 45° / F) within
    ± 1.5° of 38.15°, DEM and DDA.
-3. V4 single blocks T1–T3 by DEM and DDA (dynamic, 1 s): the mode of the chart
-   (stable / topple / slide) from the block's rotation and the slip of its down-slope corner.
+3. V4 single blocks T1–T3 by DEM and DDA (dynamic, zero damping, 1 s): the mode of the chart
+   (stable / topple / slide) from the block's rotation (> 2°: topples) and the slip of its
+   down-slope bottom corner (> 1 cm: slides). A diagnostic row compares the T3 slip with
+   a t²/2, a = g (sin ψ − cos ψ tan φ).
 4. V3 Newmark by DEM (zero damping): N1, N2, N4 permanent displacement ± 2 % of
    rockdem.analysis.newmark.
 5. The seismic case (cases/seismic_newmark.toml) through `rockdem run` (± 2 % of Newmark) and its
@@ -69,6 +71,7 @@ T_MODES = (
 #: Mode thresholds after 1 s: rotation (deg) and slip of the down-slope bottom corner (m).
 TOPPLE_DEG = 2.0
 SLIDE_M = 0.01
+G = 9.81
 
 
 def _fos_extra(r) -> dict:
@@ -242,6 +245,22 @@ def t_rows(quick: bool = False) -> list[Check]:
                     },
                 )
             )
+            if mode == "slide":
+                a = G * (math.sin(math.radians(psi)) - math.cos(math.radians(psi)) * math.tan(
+                    math.radians(phi)
+                ))
+                rows.append(
+                    Check(
+                        f"{label}: slip(1 s) = a/2 [{method.upper()}] (diagnostic)",
+                        0.5 * a,
+                        slip,
+                        0.02,
+                        unit="m",
+                        gate=False,
+                        note="undamped DEM: the square block rocks while it slides and runs "
+                        "ahead (with [contact] normal_damping = 0.05: +3 %)",
+                    )
+                )
     return rows
 
 
