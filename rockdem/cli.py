@@ -47,9 +47,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="[[joint]] names whose strength is reduced (default: all joints)",
     )
-    f.add_argument(
-        "--solver", choices=("dem", "dda"), help="default: the scene's [solver] method"
-    )
+    f.add_argument("--solver", choices=("dem", "dda"), help="default: the scene's [solver] method")
     f.add_argument(
         "--tolerance",
         type=float,
@@ -60,9 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true", help="print only the factor line")
     v = sub.add_parser("validate", help="run the validation suite and print one table")
     v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
-    v.add_argument(
-        "--only", nargs="+", metavar="NAME", help="run only these suites (see --list)"
-    )
+    v.add_argument("--only", nargs="+", metavar="NAME", help="run only these suites (see --list)")
     v.add_argument("--list", action="store_true", help="list the suites and exit")
     return p
 

@@ -620,7 +620,8 @@ def plot_trials(result: FosResult, path) -> None:
     ax1, ax2, ax3 = fig.subplots(1, 3)
     floor = 1e-12
     for t in result.trials:
-        style = dict(marker="o", color="tab:blue") if t.stable else dict(marker="x", color="tab:red")
+        marker, color = ("o", "tab:blue") if t.stable else ("x", "tab:red")
+        style = dict(marker=marker, color=color)
         ax1.semilogy([t.factor], [max(t.disp, floor)], linestyle="none", **style)
         ax2.semilogy([t.factor], [max(t.ratio, floor)], linestyle="none", **style)
         if t.incs:

@@ -136,8 +136,7 @@ def main(full: bool = False, only=None, list_only: bool = False) -> int:
     unknown = [n for n in names if n not in SUITES]
     if unknown:
         print(
-            f"error: unknown validation suite(s) {', '.join(unknown)}; known: "
-            + ", ".join(SUITES),
+            f"error: unknown validation suite(s) {', '.join(unknown)}; known: " + ", ".join(SUITES),
             file=sys.stderr,
         )
         return 2

@@ -86,9 +86,9 @@ def _millimetre_scene(contact=None):
 def _check_millimetre(sc, down):
     r = rockdem.run(sc)
     assert r.status == "completed"
-    a = G * (math.sin(math.radians(30.0)) - math.cos(math.radians(30.0)) * math.tan(
-        math.radians(20.0)
-    ))
+    a = G * (
+        math.sin(math.radians(30.0)) - math.cos(math.radians(30.0)) * math.tan(math.radians(20.0))
+    )
     for name in ("big1", "big2", "tiny"):
         hist = r.history[name]
         d = (hist["x"][-1] - hist["x"][0]) * down[0] + (hist["y"][-1] - hist["y"][0]) * down[1]

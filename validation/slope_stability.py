@@ -246,9 +246,10 @@ def t_rows(quick: bool = False) -> list[Check]:
                 )
             )
             if mode == "slide":
-                a = G * (math.sin(math.radians(psi)) - math.cos(math.radians(psi)) * math.tan(
-                    math.radians(phi)
-                ))
+                a = G * (
+                    math.sin(math.radians(psi))
+                    - math.cos(math.radians(psi)) * math.tan(math.radians(phi))
+                )
                 rows.append(
                     Check(
                         f"{label}: slip(1 s) = a/2 [{method.upper()}] (diagnostic)",
@@ -334,7 +335,9 @@ def two_set_rows(quick: bool = False) -> list[Check]:
             tol * (1 + 1e-9),
             "max",
         ),
-        Check("two-set slope: stable trials below unstable", 0.0, float(not consistent), 0.5, "max"),
+        Check(
+            "two-set slope: stable trials below unstable", 0.0, float(not consistent), 0.5, "max"
+        ),
         Check(
             "two-set slope: F / F_planar(J1) (upper bound)",
             1.0,
