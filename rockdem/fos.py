@@ -176,7 +176,9 @@ class Trial:
 
     ``disp`` (largest motion since the reduction / block size), ``inc`` (last window's motion /
     block size) and ``ratio`` (unbalanced-force ratio) at the end of the trial; ``incs`` and
-    ``ratios`` per window; ``moving``: the block with the largest ``disp``.
+    ``ratios`` per window; ``moving``: the block with the largest ``disp``;
+    ``energy_residual``: the run's relative energy-balance residual at the end (the weakening
+    releases stored shear energy through the law's dissipation, so the balance still closes).
     """
 
     factor: float
@@ -190,6 +192,7 @@ class Trial:
     moving: str
     steps: int
     wall_s: float
+    energy_residual: float = math.nan
     incs: list = field(default_factory=list)
     ratios: list = field(default_factory=list)
 
@@ -465,6 +468,7 @@ def _run_trial(model, table_settle, table_trial, judge, cfg: FosSettings, window
         moving=judge.names[k] if judge.names else "",
         steps=solver.steps,
         wall_s=wallclock.perf_counter() - w0,
+        energy_residual=float(solver.energy().get("relative_residual", math.nan)),
         incs=incs,
         ratios=ratios,
     )

@@ -28,7 +28,25 @@ SUMMARY_KEYS = {
 
 
 def test_cases_exist():
-    assert {p.name for p in CASES} >= {"sliding_block.toml", "jointed_slope.toml"}
+    assert {p.name for p in CASES} >= {
+        "sliding_block.toml",
+        "jointed_slope.toml",
+        # issue 6 slope cases (tests/test_fos_cases.py runs `rockdem fos` on each)
+        "v2_planar_slide.toml",
+        "v4_goodman_bray.toml",
+        "jointed_slope_fos.toml",
+        "seismic_newmark.toml",
+    }
+
+
+def test_goodman_bray_case_file_is_the_generator_output():
+    """cases/v4_goodman_bray.toml is exactly what validation/v4_cases.py writes."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent.parent / "validation"))
+    from v4_cases import GB_CASE, goodman_bray_toml
+
+    assert GB_CASE.read_text() == goodman_bray_toml()
 
 
 @pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)

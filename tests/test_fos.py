@@ -90,6 +90,9 @@ def test_block_on_incline_factor_is_tan_ratio(method):
     assert max(stable) == lo < hi == min(unstable)  # the bracket is the search's own
     assert lo <= F_INCLINE * 1.002 and hi >= F_INCLINE * 0.998
     assert all(t.verdict == "at rest" for t in r.trials if t.stable)
+    if method == "dem":  # weakening mid-run keeps the energy ledger closed (measured ≤ 1e-5:
+        # the damped start under gravity; a trial that slides is no worse than one at rest)
+        assert max(abs(t.energy_residual) for t in r.trials) < 1e-4
 
 
 def test_cohesion_enters_divided():
