@@ -633,6 +633,8 @@ def plot_trials(result: FosResult, path) -> None:
                 np.arange(1, len(t.incs) + 1) * result.window,
                 np.maximum(t.incs, floor),
                 color=style["color"],
+                marker=style["marker"],
+                markersize=4,
                 alpha=0.6,
                 lw=1,
             )
