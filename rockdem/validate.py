@@ -3,10 +3,11 @@
 The suite is the set of scripts in the repository's ``validation/`` folder (each also runs on
 its own: ``python validation/NAME.py [--quick]``). ``rockdem validate`` imports each script,
 calls its row builder in the quick form (``--full``: the long form) and prints every row in one
-table — suite, case, expected, obtained, unit, error, tolerance, pass — followed by the
-verdict. Exit code 0 when every gating row passes, 1 when a row fails or a suite raises (the
-exception is reported as a failing row), 2 when the validation folder is missing (rockdem
-installed without its repository) or a suite name is unknown.
+table — suite: case, expected, obtained, unit, error, tolerance, pass (the scripts' own extra
+columns are left to the scripts) — followed by the verdict. Exit code 0 when every gating row
+passes, 1 when a row fails or a suite raises (the exception is reported as a failing row), 2
+when the validation folder is missing (rockdem installed without its repository) or a suite
+name is unknown.
 
 Rows with ``gate = False`` (diagnostics) and info rows (no tolerance, e.g. a skipped row) are
 printed but never fail the run; see validation/common.py.
@@ -146,6 +147,10 @@ def main(full: bool = False, only=None, list_only: bool = False) -> int:
     rows = run_suites(names, full=full, echo=lambda s: print(s, flush=True))
     common = _load("common")
     print()
+    # One table with the common columns only: the scripts' extra columns (steps, wall time,
+    # brackets, ...) differ per suite; `python validation/NAME.py` prints them.
+    for c in rows:
+        c.extra = {}
     common.print_table(f"validation ({form} form, {time.perf_counter() - t0:.0f} s)", rows)
     return common.print_verdict(rows, "rockdem validate")
 
