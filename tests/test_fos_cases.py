@@ -95,11 +95,12 @@ def test_seismic_case_run_and_static_factor():
     assert [c.passed for c in rows] == [True, True], [(c.case, c.obtained) for c in rows]
 
 
-def test_two_set_slope_bracket_and_planar_bound():
+@pytest.mark.parametrize("method", ["dem", "dda"])
+def test_two_set_slope_bracket_and_planar_bound(method):
     """No analytic factor: the bracket is the search's own (every stable trial below every
     unstable one, width ≤ tolerance) and the factor does not exceed the planar limit-
     equilibrium factor of the admissible slab slide on J1 by more than 2 %."""
-    r = factor_of_safety(CASES / "jointed_slope_fos.toml", tolerance=0.05)
+    r = factor_of_safety(CASES / "jointed_slope_fos.toml", solver=method, tolerance=0.05)
     stable = [t.factor for t in r.trials if t.stable]
     unstable = [t.factor for t in r.trials if not t.stable]
     lo, hi = r.bracket

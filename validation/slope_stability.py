@@ -319,34 +319,39 @@ def seismic_rows(quick: bool = False) -> list[Check]:
 
 def two_set_rows(quick: bool = False) -> list[Check]:
     tol = 0.02 if quick else 0.01
-    r = factor_of_safety(CASES / "jointed_slope_fos.toml", solver="dem", tolerance=tol)
     planar = math.tan(math.radians(42.0)) / math.tan(math.radians(35.0))
-    lo, hi = r.bracket
-    stable = [t.factor for t in r.trials if t.stable]
-    unstable = [t.factor for t in r.trials if not t.stable]
-    consistent = bool(stable and unstable and max(stable) < min(unstable))
-    f = r.factor if r.factor is not None else math.nan
-    return [
-        Check("two-set slope: F (SRF, all joints)", planar, f, None, "info", extra=_fos_extra(r)),
-        Check(
-            "two-set slope: bracket width <= tolerance",
-            0.0,
-            (hi - lo) if r.factor is not None else math.nan,
-            tol * (1 + 1e-9),
-            "max",
-        ),
-        Check(
-            "two-set slope: stable trials below unstable", 0.0, float(not consistent), 0.5, "max"
-        ),
-        Check(
-            "two-set slope: F / F_planar(J1) (upper bound)",
-            1.0,
-            f / planar,
-            1.0 + FOS_REL,
-            "max",
-            note=f"F_planar = tan 42 / tan 35 = {planar:.4f} (slab sliding on J1 is admissible)",
-        ),
-    ]
+    rows = []
+    for method in ("dem", "dda"):
+        r = factor_of_safety(CASES / "jointed_slope_fos.toml", solver=method, tolerance=tol)
+        lo, hi = r.bracket
+        stable = [t.factor for t in r.trials if t.stable]
+        unstable = [t.factor for t in r.trials if not t.stable]
+        consistent = bool(stable and unstable and max(stable) < min(unstable))
+        f = r.factor if r.factor is not None else math.nan
+        m = method.upper()
+        rows += [
+            Check(f"two-set slope: F (SRF, all joints) [{m}]", planar, f, None, "info",
+                  extra=_fos_extra(r)),
+            Check(
+                f"two-set slope: bracket width <= tolerance [{m}]",
+                0.0,
+                (hi - lo) if r.factor is not None else math.nan,
+                tol * (1 + 1e-9),
+                "max",
+            ),
+            Check(f"two-set slope: stable trials below unstable [{m}]", 0.0,
+                  float(not consistent), 0.5, "max"),
+            Check(
+                f"two-set slope: F / F_planar(J1) (upper bound) [{m}]",
+                1.0,
+                f / planar,
+                1.0 + FOS_REL,
+                "max",
+                note=f"F_planar = tan 42 / tan 35 = {planar:.4f} (slab sliding on J1 is "
+                "admissible)",
+            ),
+        ]  # fmt: skip
+    return rows
 
 
 SECTIONS = (
