@@ -259,7 +259,9 @@ def t_rows(quick: bool = False) -> list[Check]:
                         unit="m",
                         gate=False,
                         note="undamped DEM: the square block rocks while it slides and runs "
-                        "ahead (with [contact] normal_damping = 0.05: +3 %)",
+                        "ahead (with [contact] normal_damping = 0.05: +3 %)"
+                        if method == "dem"
+                        else "",
                     )
                 )
     return rows
