@@ -13,6 +13,9 @@ on three cases with a reference solution:
 * **V1** — block on a 30° incline, φ = 20°: d(1 s) = ½ g (sin θ − cos θ tan φ) t² = 0.906407 m.
 * **V3 N1** — block on a flat base, μ = 0.2, base pulse 0.5 g for 0.2 s: Newmark's permanent
   displacement v²/(2 μ g) (1 − μ g / A) = 0.14715 m.
+* **V4 Goodman–Bray** (full form only) — the 16-block toppling slope of cases/, critical
+  friction by strength reduction, atan(tan 45° / F) against 38.15°, DEM and DDA over the
+  bisection tolerance on F (the study's one multi-block case: seconds per run, not milliseconds).
 * **Topple** — a 1 m × 3 m column (ρ = 2500 kg/m³) standing on its corner, tilted 5° past
   balance, high friction (φ = 60°, it must rotate about the corner without slipping): rigid
   rotation about the corner, I_p α'' = m g r sin α with I_p = m (w² + h²)/3, r = ½ √(w² + h²),
@@ -191,6 +194,33 @@ def topple_measure(res) -> float:
     return TOP_TILT - math.degrees(float(rot[-1] - rot[0]))
 
 
+GB_CASE = Path(__file__).resolve().parents[1] / "cases" / "v4_goodman_bray.toml"
+GB_PHI = 45.0  # friction of the case file, degrees
+GB_EXPECTED = 38.15  # Goodman & Bray's critical friction, degrees
+
+
+def goodman_bray_trials(quick: bool) -> list[Trial]:
+    """V4 Goodman–Bray by strength reduction (``rockdem.fos``): φ_crit = atan(tan 45° / F)
+    against 38.15°, over the bisection tolerance on F and the solver."""
+    from rockdem.fos import factor_of_safety
+
+    trials = []
+    tolerances = (0.01,) if quick else (0.04, 0.01, 0.0025)
+    for method in ("dem", "dda"):
+        for tol in tolerances:
+            t0 = time.perf_counter()
+            r = factor_of_safety(GB_CASE, solver=method, tolerance=tol)
+            wall = time.perf_counter() - t0
+            phi = math.degrees(math.atan(math.tan(math.radians(GB_PHI)) / r.factor))
+            steps = sum(t.steps for t in r.trials)
+            default = tol == 0.01
+            trials.append(
+                Trial("V4 Goodman-Bray", method, "fos tolerance", tol, default, GB_EXPECTED,
+                      phi, wall, steps)
+            )  # fmt: skip
+    return trials
+
+
 def sweeps(quick: bool) -> dict[str, list[tuple[str, str, float, bool, dict]]]:
     """(solver, setting, value, is_default, overrides) per solver; the default run first."""
     dem = [("dem", "default", 0.0, True, {})]
@@ -215,6 +245,8 @@ def sweeps(quick: bool) -> dict[str, list[tuple[str, str, float, bool, dict]]]:
 
 
 def run_case(case: str, quick: bool) -> list[Trial]:
+    if case == "V4 Goodman-Bray":
+        return goodman_bray_trials(quick)
     t_ref = topple_reference()
     builders = {
         "V1 30/20": (lambda m, o: _with(v1_scene(m), **o), v1_measure, V1_EXPECTED),
@@ -335,7 +367,7 @@ def write_figure(path: Path, by_case: dict[str, list[Trial]]) -> None:
 
     fig, axes = plt.subplots(1, len(by_case), figsize=(5.0 * len(by_case), 4.2), squeeze=False)
     markers = {"default": "*", "dt_safety": "o", "kn": "s", "rounding": "^"}
-    markers |= {"local damping": "v", "penalty": "D", "dt": "P"}
+    markers |= {"local damping": "v", "penalty": "D", "dt": "P", "fos tolerance": "X"}
     colours = {"dem": "tab:blue", "dda": "tab:red"}
     for ax, (case, trials) in zip(axes[0], by_case.items(), strict=True):
         ok = [t for t in trials if math.isfinite(t.obtained)]
@@ -377,8 +409,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer points")
     ap.add_argument("--out", default="tradeoff-out", help="folder for tradeoff.csv/.png")
-    ap.add_argument("--cases", nargs="*", default=["V1 30/20", "V3 N1", "topple"])
+    ap.add_argument("--cases", nargs="*", default=None, help="default: all (quick: no V4)")
     args = ap.parse_args(argv)
+    if args.cases is None:
+        args.cases = ["V1 30/20", "V3 N1", "topple"]
+        if not args.quick:
+            args.cases.append("V4 Goodman-Bray")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     # Load (or compile) both solvers' kernels so wall times measure runs, not compilation.
