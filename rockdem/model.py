@@ -173,6 +173,13 @@ def _joint_tables(scene: Scene, material_names: list[str]):
                 + (", ".join(f"'{p}'" for p in sorted(law.provides)) or "nothing"),
                 f"[[joint]] '{j.name}'",
             )
+        reason = law.refused_by.get(scene.solver.method)
+        if reason is not None:
+            raise SceneError(
+                f"joint law '{law.name}' cannot be used by the '{scene.solver.method}' solver: "
+                + reason,
+                f"[[joint]] '{j.name}'",
+            )
         params[k] = law.pack(j.params)
         law_ids[k] = law.law_id
         if j.between is None and j.name not in set_joints:

@@ -125,6 +125,9 @@ class JointLaw:
     check_fn : callable or None
         ``check_fn(values, where)`` run after every parameter passed its own check, for
         conditions between parameters (raises :class:`SceneError` naming the keys).
+    refused_by : dict of str to str
+        Solver methods that cannot use the law although it provides what they need, each with
+        the physical reason (quoted in the build-time error).
     """
 
     name: str
@@ -135,6 +138,7 @@ class JointLaw:
     reference: str = ""
     pack_fn: object = None  # callable(dict[str, float]) -> np.ndarray (PARAM_WIDTH,)
     check_fn: object = None  # callable(dict[str, float], where) -> None
+    refused_by: dict = field(default_factory=dict)
 
     @property
     def param_names(self) -> tuple[str, ...]:

@@ -33,6 +33,10 @@ Entry points (all ``@njit``, callable from any solver kernel; none allocates or 
       last slip rate (V0 before any slip).
 
     Multiply by the contact length for forces (N/m) and stiffnesses (N/m per m).
+``dilation_opening(law_id, chist, c) -> m``
+    The contact's accumulated dilation u_dil (m, ≥ 0): the gap up to which a dilated joint is
+    still closed (its normal stress is a function of overlap + u_dil). 0 for laws without
+    dilation (rate-state).
 ``hydraulic_aperture(law_id, prm, chist, c, overlap) -> (E, e)``
     Mechanical and hydraulic aperture (m) of laws that define them (Barton–Bandis); NaN, NaN
     for the others.
@@ -164,6 +168,16 @@ def tangent_stiffness(law_id, prm, chist, cflag, c, overlap):
         return rate_state_tangent(prm, chist, cflag, c, overlap)
     nan = math_nan()
     return nan, nan, nan
+
+
+@njit(cache=True, inline="always")
+def dilation_opening(law_id, chist, c):
+    """Accumulated dilation u_dil (m) of contact ``c``: every law with dilation keeps it in
+    column CH_LAW (Coulomb, bilinear, Barton–Bandis, continuously yielding); 0 otherwise."""
+    if law_id == RATE_STATE_ID:
+        return 0.0
+    u = chist[c, CH_LAW]
+    return u if u > 0.0 else 0.0
 
 
 @njit(cache=True)

@@ -166,6 +166,16 @@ RATE_STATE = JointLaw(
     reference="Dieterich 1979; Ruina 1983; Rice & Ben-Zion 1996; Lapusta et al. 2000",
     pack_fn=_pack,
     check_fn=_check,
+    refused_by={
+        "dda": (
+            "rate-and-state friction is a law of slip rate and time (μ depends on V = Δus/Δt "
+            "and the state θ evolves over physical time), and its reason to exist is the "
+            "stick-slip instability of k < kc = σn (b − a)/Dc; DDA's implicit step (Newmark "
+            "β = ½, γ = 1) damps every mode with ζ ≈ ωΔt/4 and its quasi-static mode (k01 < 1) "
+            "has no physical time, so DDA would suppress exactly that instability. Use "
+            '[solver] method = "dem" for this joint'
+        )
+    },
 )
 
 

@@ -292,6 +292,7 @@ class DdaSolver:
                 self.settings["young"], b.radius, self.ref,
                 b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world, b.rounding,
                 b.edge_joint, b.material, self.model.pair_joint, self.model.params,
+                self.model.joint_law,
                 self.pad, self.is_large, self.piece_free, self.boxes, self.pairs, self.scratch,
                 *self.buf.arrays(), *self.new.arrays(),
                 self.cw, self.cs, self.kb, self.fb, self.mw, self.kd, self.rhs, self.kx,

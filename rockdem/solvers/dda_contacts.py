@@ -45,6 +45,26 @@ broken at once).
 Peak values (φ, c, T) apply while the contact is intact; after it has slid or opened it is
 "failed" (residual φ_r, c_r, T_r), the same semantics as the DEM Coulomb law. Sliding always uses
 the residual envelope (sliding is a failure).
+
+Other joint laws (Barton–Bandis, continuously yielding, bilinear Coulomb: every law whose
+``JointLaw`` provides "tangent" and does not refuse DDA) replace the penalty springs by the
+joint's own stiffness, per unit contact length L as in DEM. After each solve the law is
+evaluated on a scratch copy of the contact's history — :func:`rockdem.laws.dispatch.update_traction`
+with the moved gap and the step's slip ds — which gives σn*, τ* and the law's state (open,
+stick, slip) of that iterate, and :func:`~rockdem.laws.dispatch.tangent_stiffness` its tangents.
+The next assembly linearises the law there (Newton on the contact forces, so the system stays
+symmetric):
+
+* normal (closed): F_n ≈ L σn* − L kn_t (gap − gap*);
+* shear, stick: F_s ≈ L τ* + L ks_t (ds − ds*);
+* shear, slip: the law's F_s = L τ* (its shear limit at that iterate, hardening or softening
+  with the slip) as an explicit force, like Coulomb friction.
+
+The iteration stops when no contact changes state and the forces of the solve agree with the
+law's at the moved geometry (``FN_TOLERANCE``). The law's history (shear stress, dilation,
+plastic path, damage …) is committed once per accepted step, in :func:`commit_contacts`, by
+``update_traction`` on the real row with the converged gap and slip; an attempt that is cut
+(Δt, penalty) never touches the history, so a cut rolls the law back by construction.
 """
 
 from __future__ import annotations
@@ -65,6 +85,7 @@ from rockdem.contact.layout import (
     CG_NY,
     CH_LAW,
     CH_SN,
+    CH_SV,
     CH_TS,
     CH_US,
     CI_BLOCK_A,
@@ -83,6 +104,13 @@ from rockdem.laws.coulomb import (
     TAN_PHI_R,
     TENSION,
     TENSION_R,
+)
+from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
+from rockdem.laws.dispatch import (
+    dilation_opening,
+    elastic_energy_density,
+    tangent_stiffness,
+    update_traction,
 )
 from rockdem.solvers.dda_blocks import (
     BS_F11,
@@ -132,18 +160,31 @@ CW_P = 56  # penalty of this contact, factor × the larger Young's modulus of it
 CW_RND = 57  # round-off of its gap (m)
 CW_EX, CW_EY = 58, 59  # B's edge vector (corner–edge)
 CW_UX0, CW_UY0 = 60, 61  # A's arc centre − B's reference point at the step start (m)
-N_CW = 62
+# Joint-law contacts (CS_LAW): the linearised law of the next assembly and what the last solve
+# used (forces N/m, stiffnesses N/m per m).
+CW_KN = 62  # normal tangent L kn_t
+CW_NF0 = 63  # normal force intercept: F_n(gap) = NF0 − KN gap
+CW_KS = 64  # shear tangent L ks_t while sticking (0: slip)
+CW_FS0 = 65  # shear force intercept: F_s(ds) = FS0 + KS ds (stick) or FS0 (slip)
+CW_FNU = 66  # normal force of the last solve's springs at its solution
+CW_FSU = 67  # shear force of the last solve
+CW_DGU = 68  # gap change from the unknown blocks in the last solve (m)
+CW_GOPEN = 69  # gap at which the contact opens (0, or the law's dilation u_dil) (m)
+N_CW = 70
 
-# History columns after CH_UE: normal force of the last accepted step (N/m), and its gap
-# correction (exact − linearised, m), the first guess of the next step's correction.
+# History columns after CH_UE (Coulomb contacts only: the columns from CH_LAW hold a joint
+# law's own state on the other contacts): normal force of the last accepted step (N/m) and the
+# last sliding direction (+1 / −1 along t).
 CH_FN = CH_LAW + 1
-CH_CORR = CH_LAW + 2
-# History column of the last sliding direction (+1 / −1 along t) of a contact.
 CH_SGN = CH_LAW + 3
+# Gap correction of the last accepted step (exact − linearised, m), the first guess of the next
+# step's correction, for every contact: in the column DEM uses for its viscous contact stress
+# (DDA has no such stress).
+CH_CORR = CH_SV
 
 # Per-contact integer columns (int64 array `cs`).
-CS_UA, CS_UB, CS_CODE, CS_CODE1, CS_CODE2, CS_CODE0, CS_NCHG = range(7)
-N_CS = 7
+CS_UA, CS_UB, CS_CODE, CS_CODE1, CS_CODE2, CS_CODE0, CS_NCHG, CS_LAW = range(8)
+N_CS = 8
 #: Precision guard: a contact's penalty is lowered so that the penetration under the lighter
 #: block's weight spans at least this many ulps of its gap's coordinates.
 PRECISION_ULPS = 1e4
@@ -364,12 +405,61 @@ def contact_geometry(
 
 
 @njit(cache=True)
-def contact_attempt(nc, cw, cs, dknown, cint, chist, corr_scale):
+def _law_trial(law, prm, chist, cflag, c, gap, ds, dt, length, th, tf):
+    """The law's response of contact ``c`` to the gap ``gap`` (m) and this step's slip ``ds``
+    (m), evaluated on a scratch copy (``th`` (1, N_CHIST), ``tf`` (1, N_CFLAG)) of its history,
+    which is left unchanged.
+
+    Returns (σn, τ (Pa), law state (0 open, 1 stick, 2 slip), kn_t, ks_t (Pa/m) at the trial).
+    """
+    for k in range(chist.shape[1]):
+        th[0, k] = chist[c, k]
+    tf[0, 0] = cflag[c, 0]
+    tf[0, 1] = cflag[c, 1]
+    update_traction(law, prm, th, tf, 0, -gap, ds, dt, length)
+    kn_t, ks_t, _lim = tangent_stiffness(law, prm, th, tf, 0, -gap)
+    return th[0, CH_SN], th[0, CH_TS], tf[0, 0], kn_t, ks_t
+
+
+@njit(cache=True)
+def _law_springs(c, cw, prm, length, gap, ds, sn, ts, state, kn_t, ks_t):
+    """Linearise the law of contact ``c`` at the trial (gap, ds) → (σn, τ, state) for the next
+    assembly (see the module docstring); returns its iteration code."""
+    fn = sn * length
+    fs = ts * length
+    kn = kn_t * length
+    if not kn > 0.0:
+        # A law whose tangent vanishes at σn = 0 (continuously yielding with en > 0): secant
+        # through the trial, else its largest stiffness (column 0, the Δt bound's).
+        kn = fn / -gap if (fn > 0.0 and gap < 0.0) else prm[0] * length
+    cw[c, CW_KN] = kn
+    cw[c, CW_NF0] = fn + kn * gap
+    if state == 1:
+        ks = max(ks_t, 0.0) * length
+        cw[c, CW_KS] = ks
+        cw[c, CW_FS0] = fs - ks * ds
+        return LOCKED
+    cw[c, CW_KS] = 0.0
+    cw[c, CW_FS0] = fs
+    if state == 0:
+        return OPEN
+    return SLIDE_POS if ts >= 0.0 else SLIDE_NEG
+
+
+@njit(cache=True)
+def contact_attempt(
+    nc, cw, cs, dknown, cint, cgeo, chist, cflag, joint_law, joint_params, dt, corr_scale
+):
     """Known-displacement terms and initial iteration states for one attempt of a step.
 
     The gap correction starts from the contact's last one × ``corr_scale`` ((Δt / Δt_prev)²:
-    it comes from the rotation's second-order term).
+    it comes from the rotation's second-order term). A joint-law contact (any law but Coulomb)
+    starts from its law's response to the known displacements (``dt`` (s) the attempt's step);
+    one that touched at the start stays closed for the first solve even if the law has no
+    force there yet (its tangent spring keeps the blocks from falling through).
     """
+    th = np.empty((1, chist.shape[1]))
+    tf = np.empty((1, cflag.shape[1]), np.int8)
     for c in range(nc):
         for k in range(6):
             cw[c, CW_GA + k] = cw[c, CW_GA0 + k]
@@ -392,6 +482,26 @@ def contact_attempt(nc, cw, cs, dknown, cint, chist, corr_scale):
         cw[c, CW_FF] = 0.0
         cw[c, CW_CORR] = chist[c, CH_CORR] * corr_scale
         code = cs[c, CS_CODE0]
+        j = cint[c, CI_JOINT]
+        is_law = j >= 0 and joint_law[j] != COULOMB_ID
+        cs[c, CS_LAW] = 1 if is_law else 0
+        cw[c, CW_GOPEN] = 0.0
+        cw[c, CW_DS] = sk
+        if is_law:
+            law = joint_law[j]
+            prm = joint_params[j]
+            length = cgeo[c, CG_LEN]
+            gap = cw[c, CW_GAP0] + gk + cw[c, CW_CORR]
+            cw[c, CW_GOPEN] = dilation_opening(law, chist, c)
+            sn, ts, st, kn_t, ks_t = _law_trial(
+                law, prm, chist, cflag, c, gap, sk, dt, length, th, tf
+            )
+            touching = code != OPEN
+            code = _law_springs(c, cw, prm, length, gap, sk, sn, ts, st, kn_t, ks_t)
+            if code == OPEN and touching:
+                code = LOCKED
+                cw[c, CW_KS] = ks_t * length
+                cw[c, CW_FS0] = ts * length - cw[c, CW_KS] * sk
         cs[c, CS_CODE] = code
         cs[c, CS_CODE1] = -1
         cs[c, CS_CODE2] = -2
@@ -413,22 +523,43 @@ def assemble_contacts(nc, cw, cs, cint, cgeo, chist, joint_params, shear_ratio, 
             continue
         ua = cs[c, CS_UA]
         ub = cs[c, CS_UB]
-        penalty = cw[c, CW_P]
-        k_shear = shear_ratio * penalty
         g0 = cw[c, CW_GAP0] + cw[c, CW_GAPK] + cw[c, CW_CORR]
         locked = code == LOCKED
-        ue = chist[c, CH_UE] + cw[c, CW_SK]
         f_sl = 0.0
-        if not locked:
-            prm = joint_params[cint[c, CI_JOINT]]
-            ff = max(cw[c, CW_FN], 0.0) * prm[TAN_PHI_R] + prm[COHESION_R] * cgeo[c, CG_LEN]
-            cw[c, CW_FF] = ff
-            f_sl = ff if code == SLIDE_POS else -ff
+        if cs[c, CS_LAW] != 0:
+            # The joint law linearised at the last iterate (normal tangent and force
+            # intercept; shear tangent while sticking, the law's shear force while slipping).
+            penalty = cw[c, CW_KN]
+            f0 = penalty * g0 - cw[c, CW_NF0]  # = −F_n at the unknowns' zero
+            k_shear = cw[c, CW_KS]
+            ue = 0.0
+            if locked:
+                fs0 = cw[c, CW_FS0] + k_shear * cw[c, CW_SK]  # F_s at the unknowns' zero
+                if k_shear > 0.0:
+                    ue = fs0 / k_shear
+                else:  # a law at its bound has no shear tangent: its force is explicit
+                    locked = False
+                    f_sl = fs0
+            else:
+                # (a state frozen at sliding while the law sticks: its force at the last slip)
+                f_sl = cw[c, CW_FS0] + k_shear * cw[c, CW_DS]
+                k_shear = 0.0
+                cw[c, CW_FF] = abs(f_sl)
+        else:
+            penalty = cw[c, CW_P]
+            k_shear = shear_ratio * penalty
+            f0 = penalty * g0
+            ue = chist[c, CH_UE] + cw[c, CW_SK]
+            if not locked:
+                prm = joint_params[cint[c, CI_JOINT]]
+                ff = max(cw[c, CW_FN], 0.0) * prm[TAN_PHI_R] + prm[COHESION_R] * cgeo[c, CG_LEN]
+                cw[c, CW_FF] = ff
+                f_sl = ff if code == SLIDE_POS else -ff
         if ua >= 0:
             for i in range(6):
                 gi = cw[c, CW_GA + i]
                 si = cw[c, CW_SA + i]
-                rhs[ua, i] -= penalty * g0 * gi
+                rhs[ua, i] -= f0 * gi
                 if locked:
                     rhs[ua, i] -= k_shear * ue * si
                     for j in range(6):
@@ -443,7 +574,7 @@ def assemble_contacts(nc, cw, cs, cint, cgeo, chist, joint_params, shear_ratio, 
             for i in range(6):
                 gi = cw[c, CW_GB + i]
                 si = cw[c, CW_SB + i]
-                rhs[ub, i] -= penalty * g0 * gi
+                rhs[ub, i] -= f0 * gi
                 if locked:
                     rhs[ub, i] -= k_shear * ue * si
                     for j in range(6):
@@ -561,7 +692,21 @@ def exact_gap(c, cw, da, db, exact, ga, gb, jac):
 
 @njit(cache=True)
 def evaluate_contacts(
-    nc, cw, cs, cint, cgeo, chist, cflag, joint_params, shear_ratio, dsol, dknown, bs, exact
+    nc,
+    cw,
+    cs,
+    cint,
+    cgeo,
+    chist,
+    cflag,
+    joint_params,
+    joint_law,
+    dt,
+    shear_ratio,
+    dsol,
+    dknown,
+    bs,
+    exact,
 ):
     """Gaps and slips after a solve and the next iteration's states.
 
@@ -572,10 +717,17 @@ def evaluate_contacts(
     so a re-linearisation never flips a state by itself; the iteration goes on until the
     springs' model gap agrees with the moved geometry.
 
+    A joint-law contact's next state is its law's state at the moved gap and the step's slip
+    (``dt`` (s) the attempt's step, for the laws that use it), and its "change" is the largest
+    difference between the forces the solve used and the law's forces there, relative to its
+    normal force.
+
     Returns (number of state changes, largest relative change of a closed contact's spring
     force or a sliding contact's normal force since the previous iteration, number of the
     changes that open or close a contact).
     """
+    th = np.empty((1, chist.shape[1]))
+    tf = np.empty((1, cflag.shape[1]), np.int8)
     changes = 0
     opened_closed = 0
     fn_change = 0.0
@@ -614,6 +766,7 @@ def evaluate_contacts(
                 cw[c, CW_GB + k] = gb[k]
         cw[c, CW_CORR] = const - cw[c, CW_GAP0] - cw[c, CW_GAPK]
         cw[c, CW_GAP1] = exact_now
+        ds_assembled = cw[c, CW_DS]  # the slip a law contact's frozen sliding force was taken at
         cw[c, CW_DS] = ds
         # Differences below the gap's round-off are noise, not a change of the model.
         rnd = cw[c, CW_RND]
@@ -624,55 +777,82 @@ def evaluate_contacts(
             if gap < -cw[c, CW_TOL]:
                 cs[c, CS_CODE] = LOCKED  # reported as "no law" by the caller
             continue
-        prm = joint_params[cint[c, CI_JOINT]]
-        length = cgeo[c, CG_LEN]
-        penalty = cw[c, CW_P]
-        k_shear = shear_ratio * penalty
-        if cflag[c, CF_FAILED] != 0:
-            tan_phi = prm[TAN_PHI_R]
-            coh = prm[COHESION_R]
-            ten = prm[TENSION_R]
-        else:
-            tan_phi = prm[TAN_PHI]
-            coh = prm[COHESION]
-            ten = prm[TENSION]
-        fn = -penalty * gap
-        tol = cw[c, CW_TOL]
         code = cs[c, CS_CODE]
-        new = code
-        if code == OPEN:
-            if gap < -tol:
-                fs = k_shear * ds
-                if abs(fs) <= fn * tan_phi + coh * length:
-                    new = LOCKED
-                else:
-                    new = SLIDE_POS if fs > 0.0 else SLIDE_NEG
-        elif gap > tol + ten * length / penalty:
-            new = OPEN
-        elif code == LOCKED:
-            fs = k_shear * (chist[c, CH_UE] + ds)
-            if abs(fs) > max(fn, 0.0) * tan_phi + coh * length:
-                new = SLIDE_POS if fs > 0.0 else SLIDE_NEG
+        if cs[c, CS_LAW] != 0:
+            j = cint[c, CI_JOINT]
+            length = cgeo[c, CG_LEN]
+            # Forces of the solve just made (the law linearised at the previous iterate).
+            if code == OPEN:
+                fnu = 0.0
+                fsu = 0.0
+            else:
+                fnu = cw[c, CW_NF0] - cw[c, CW_KN] * gap
+                fsu = cw[c, CW_FS0] + cw[c, CW_KS] * (ds if code == LOCKED else ds_assembled)
+            cw[c, CW_FNU] = fnu
+            cw[c, CW_FSU] = fsu
+            cw[c, CW_DGU] = lin - cw[c, CW_GAP0] - cw[c, CW_GAPK]
+            sn, ts, st, kn_t, ks_t = _law_trial(
+                joint_law[j], joint_params[j], chist, cflag, c, exact_now, ds, dt, length, th, tf
+            )
+            new = _law_springs(
+                c, cw, joint_params[j], length, exact_now, ds, sn, ts, st, kn_t, ks_t
+            )
+            if new == code and code != OPEN:
+                band = max(abs(sn * length), cw[c, CW_P] * cw[c, CW_TOL])
+                dfn = max(abs(sn * length - fnu) - cw[c, CW_KN] * rnd, 0.0)
+                rel = max(dfn, abs(ts * length - fsu)) / band
+                if rel > fn_change:
+                    fn_change = rel
+            cw[c, CW_FN] = sn * length
         else:
-            # Plastic slip: the step's slip minus the change of the spring's elastic
-            # displacement (held at the friction force while sliding).
-            # A friction force inside the force band (no normal force, no cohesion) acts the
-            # same whichever way the contact slides: the state stands.
-            sgn = 1.0 if code == SLIDE_POS else -1.0
-            plastic = ds - (sgn * cw[c, CW_FF] / k_shear - chist[c, CH_UE])
-            if sgn * plastic < -tol and cw[c, CW_FF] > penalty * tol:
-                new = LOCKED
-        if new == code and code != OPEN:
-            band = max(abs(fn), penalty * tol)
-            rel = penalty * model_err / band
-            if code != LOCKED:
-                rel = max(rel, max(abs(fn - cw[c, CW_FN]) - penalty * rnd, 0.0) / band)
-            if rel > fn_change:
-                fn_change = rel
-        # A contact that closes now was solved without its spring: p × its penetration is an
-        # elastic trial, not a force, so its first friction force is zero (the next solve
-        # gives the spring force; the iteration goes on until the friction has settled).
-        cw[c, CW_FN] = 0.0 if code == OPEN else fn
+            prm = joint_params[cint[c, CI_JOINT]]
+            length = cgeo[c, CG_LEN]
+            penalty = cw[c, CW_P]
+            k_shear = shear_ratio * penalty
+            if cflag[c, CF_FAILED] != 0:
+                tan_phi = prm[TAN_PHI_R]
+                coh = prm[COHESION_R]
+                ten = prm[TENSION_R]
+            else:
+                tan_phi = prm[TAN_PHI]
+                coh = prm[COHESION]
+                ten = prm[TENSION]
+            fn = -penalty * gap
+            tol = cw[c, CW_TOL]
+            new = code
+            if code == OPEN:
+                if gap < -tol:
+                    fs = k_shear * ds
+                    if abs(fs) <= fn * tan_phi + coh * length:
+                        new = LOCKED
+                    else:
+                        new = SLIDE_POS if fs > 0.0 else SLIDE_NEG
+            elif gap > tol + ten * length / penalty:
+                new = OPEN
+            elif code == LOCKED:
+                fs = k_shear * (chist[c, CH_UE] + ds)
+                if abs(fs) > max(fn, 0.0) * tan_phi + coh * length:
+                    new = SLIDE_POS if fs > 0.0 else SLIDE_NEG
+            else:
+                # Plastic slip: the step's slip minus the change of the spring's elastic
+                # displacement (held at the friction force while sliding).
+                # A friction force inside the force band (no normal force, no cohesion) acts the
+                # same whichever way the contact slides: the state stands.
+                sgn = 1.0 if code == SLIDE_POS else -1.0
+                plastic = ds - (sgn * cw[c, CW_FF] / k_shear - chist[c, CH_UE])
+                if sgn * plastic < -tol and cw[c, CW_FF] > penalty * tol:
+                    new = LOCKED
+            if new == code and code != OPEN:
+                band = max(abs(fn), penalty * tol)
+                rel = penalty * model_err / band
+                if code != LOCKED:
+                    rel = max(rel, max(abs(fn - cw[c, CW_FN]) - penalty * rnd, 0.0) / band)
+                if rel > fn_change:
+                    fn_change = rel
+            # A contact that closes now was solved without its spring: p × its penetration is an
+            # elastic trial, not a force, so its first friction force is zero (the next solve
+            # gives the spring force; the iteration goes on until the friction has settled).
+            cw[c, CW_FN] = 0.0 if code == OPEN else fn
         cs[c, CS_CODE2] = cs[c, CS_CODE1]
         cs[c, CS_CODE1] = code
         if new != code and cs[c, CS_NCHG] >= PIN_AFTER:
@@ -701,7 +881,7 @@ def marginal_changes(nc, cw, cs):
             continue
         lim = 10.0 * cw[c, CW_TOL]
         if used == OPEN or new == OPEN:
-            if abs(cw[c, CW_GAP1]) > lim:
+            if abs(cw[c, CW_GAP1] - cw[c, CW_GOPEN]) > lim:
                 return False
         elif abs(cw[c, CW_DS]) > lim:
             return False
@@ -743,11 +923,12 @@ def resolve_two_cycle(nc, cs):
 
 @njit(cache=True)
 def max_penetration_ratio(nc, cw, cs):
-    """Largest (−gap) / penetration limit over closed contacts, and that contact."""
+    """Largest (−gap) / penetration limit over closed contacts, and that contact (joint-law
+    contacts excluded: their overlap is the joint's own closure, not a penalty's error)."""
     worst = 0.0
     who = -1
     for c in range(nc):
-        if cs[c, CS_CODE] == OPEN:
+        if cs[c, CS_CODE] == OPEN or cs[c, CS_LAW] != 0:
             continue
         r = -cw[c, CW_GAP1] / cw[c, CW_PLIM]
         if r > worst:
@@ -757,7 +938,9 @@ def max_penetration_ratio(nc, cw, cs):
 
 
 @njit(cache=True)
-def commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, shear_ratio, out):
+def commit_contacts(
+    nc, cw, cs, cint, cgeo, chist, cflag, size, shear_ratio, joint_law, joint_params, dt, out
+):
     """Write the accepted step's states into the contact history and the contact forces.
 
     Energy terms of the step (J per m), from the identity ΔKE = Dᵀ F(end of step) of the
@@ -768,7 +951,13 @@ def commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, shear_ratio, out
     * a locked shear spring: ½ k_s ds² and boundary work F_s ds_known;
     * a sliding contact: friction dissipation f ds − ΔE_s, boundary work f ds_known;
     * a contact that opens releases its stored energy (booked as friction dissipation, as the
-      DEM Coulomb law does).
+      DEM Coulomb law does);
+    * a joint-law contact commits its law (``update_traction`` on its history row with the
+      converged gap and slip ds over ``dt`` (s): once per accepted step): stored energy
+      L × ``elastic_energy_density``, friction dissipation L × the law's dissipation, boundary
+      work of the solve's forces on the known displacements, and as algorithmic dissipation
+      the rest of the work of the solve's forces F_n, F_s over the step,
+      −F_n Δgap + F_s ds − ΔE − L d (½ kn Δgap² + ½ ks ds² for linear springs, as above).
 
     ``out`` receives (stored spring energy at the end, friction dissipation, algorithmic
     dissipation, boundary work, Σ |contact force|, closed contacts, largest overlap / block
@@ -790,6 +979,38 @@ def commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, shear_ratio, out
         gap1 = cw[c, CW_GAP1]
         ds = cw[c, CW_DS]
         length = cgeo[c, CG_LEN]
+        if cs[c, CS_LAW] != 0:
+            j = cint[c, CI_JOINT]
+            law = joint_law[j]
+            prm = joint_params[j]
+            e0 = length * elastic_energy_density(law, prm, chist[c, CH_SN], chist[c, CH_TS])
+            d = length * update_traction(law, prm, chist, cflag, c, -gap1, ds, dt, length)
+            sn = chist[c, CH_SN]
+            ts = chist[c, CH_TS]
+            e1 = length * elastic_energy_density(law, prm, sn, ts)
+            fnu = cw[c, CW_FNU]
+            fsu = cw[c, CW_FSU]
+            if code == OPEN:
+                fnu = 0.0
+                fsu = 0.0
+            w_known = -fnu * gk + fsu * sk
+            w_unknown = -fnu * cw[c, CW_DGU] + fsu * (ds - sk)
+            friction += d
+            algo += w_known + w_unknown - (e1 - e0) - d
+            boundary += w_known
+            spring += e1
+            fn = sn * length
+            fs = ts * length
+            if cflag[c, CF_STATE] != 0:
+                nclosed += 1
+                fsum += math.sqrt(fn * fn + fs * fs)
+            chist[c, CH_CORR] = cw[c, CW_CORR]
+            nx = cgeo[c, CG_NX]
+            ny = cgeo[c, CG_NY]
+            cgeo[c, CG_FX] = fn * nx + fs * ny
+            cgeo[c, CG_FY] = fn * ny - fs * nx
+            cgeo[c, CG_GAP] = gap1
+            continue
         penalty = cw[c, CW_P]
         k_shear = shear_ratio * penalty
         ue0 = chist[c, CH_UE]
@@ -861,15 +1082,20 @@ def commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, shear_ratio, out
 
 
 @njit(cache=True)
-def rescale_penalty(nc, cw, cflag, chist, ratio, shear_ratio):
+def rescale_penalty(nc, cw, cs, cflag, chist, ratio, shear_ratio):
     """Raise every contact's penalty by ``ratio``; return the energy this puts into the springs
     (J per m). Gaps are geometric and stay; each elastic shear displacement is divided by
     ``ratio`` so that the shear forces do not jump, and the open–close tolerance (a force
-    band) shrinks by ``ratio``."""
+    band) shrinks by ``ratio``. Joint-law contacts keep their law's stiffness (only their
+    tolerance, a force band over the penalty, follows)."""
     work = 0.0
     for c in range(nc):
         p_old = cw[c, CW_P]
         p_new = p_old * ratio
+        if cs[c, CS_LAW] != 0:
+            cw[c, CW_P] = p_new
+            cw[c, CW_TOL] = (cw[c, CW_TOL] - 0.1 * cw[c, CW_RND]) / ratio + 0.1 * cw[c, CW_RND]
+            continue
         if cflag[c, CF_STATE] != 0:
             fn = chist[c, CH_FN]
             work += 0.5 * fn * fn * (p_new - p_old) / (p_old * p_old)

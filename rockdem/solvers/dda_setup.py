@@ -27,7 +27,7 @@ import warnings
 
 import numpy as np
 
-from rockdem.errors import SceneError, SolverError
+from rockdem.errors import SceneError
 from rockdem.geometry.blocks import FIXED, FREE
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import TAN_PSI
@@ -83,12 +83,10 @@ def resolve(model) -> dict:
     block_young = np.array(
         [mats[model.material_names[k]].young or 0.0 for k in b.material], dtype=float
     )
+    # Laws DDA cannot use were refused by build_model (JointLaw.refused_by / provides); the
+    # others enter through their tangent stiffness and traction update (dda_contacts.py).
     for j, law in enumerate(model.joint_law):
-        if law != COULOMB_ID:
-            raise SolverError(
-                f"{src}[[joint]] '{model.joint_names[j]}': DDA supports law 'coulomb' only for now"
-            )
-        if model.params[j, TAN_PSI] > 0.0:
+        if law == COULOMB_ID and model.params[j, TAN_PSI] > 0.0:
             notes.append(
                 f"joint '{model.joint_names[j]}': dilation is not modelled by DDA (ignored)"
             )

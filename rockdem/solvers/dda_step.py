@@ -228,6 +228,7 @@ def run_chunk(
     block_material,
     pair_joint,
     joint_params,
+    joint_law,
     pad,
     is_large,
     piece_free,
@@ -421,7 +422,20 @@ def run_chunk(
                 mw,
             )
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
-            C.contact_attempt(nc, cw, cs, dknown, cint, chist, scale * scale)
+            C.contact_attempt(
+                nc,
+                cw,
+                cs,
+                dknown,
+                cint,
+                cgeo,
+                chist,
+                cflag,
+                joint_law,
+                joint_params,
+                dt_try,
+                scale * scale,
+            )
             for u in range(nu):
                 for k in range(6):
                     dsol[u, k] = dprev[u, k] * scale
@@ -511,6 +525,8 @@ def run_chunk(
             chist,
             cflag,
             joint_params,
+            joint_law,
+            sim[S_DT_TRY],
             cfg[C_SHEAR_RATIO],
             dsol,
             dknown,
@@ -580,7 +596,7 @@ def run_chunk(
         if pen > 1.0 and p < cfg[C_PEN_MAX]:
             p_new = min(10.0 * p, cfg[C_PEN_MAX])
             acc[A_PENALTY_WORK] += C.rescale_penalty(
-                nc, cw, cflag, chist, p_new / p, cfg[C_SHEAR_RATIO]
+                nc, cw, cs, cflag, chist, p_new / p, cfg[C_SHEAR_RATIO]
             )
             if isim[I_PEN_RAISES] == 0:
                 sim[S_RAISE_T] = sim[S_TIME]
@@ -615,7 +631,21 @@ def run_chunk(
         unbal = tmp[4]
         t1 = sim[S_TIME] + dt
         B.move_driven(drv_block, drv_kind, drv_off, drv_tab, drv_cum, drv_x, t1, dknown, bs)
-        C.commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, cfg[C_SHEAR_RATIO], tmp)
+        C.commit_contacts(
+            nc,
+            cw,
+            cs,
+            cint,
+            cgeo,
+            chist,
+            cflag,
+            size,
+            cfg[C_SHEAR_RATIO],
+            joint_law,
+            joint_params,
+            dt,
+            tmp,
+        )
         acc[A_SPRING] = tmp[0]
         acc[A_FRICTION] += tmp[1]
         acc[A_ALGO] += tmp[2]
