@@ -353,32 +353,34 @@ def test_dem_block_sliding_under_constant_normal_load_follows_the_lab_curve():
 
 
 def test_dda_block_sliding_follows_the_lab_curve():
-    """The same shear box with ``[solver] method = "dda"``: within 2 % of the laboratory curve.
-
-    TODO (DDA): rockdem/solvers/dda.py exists but supports law 'coulomb' only for now; this test
-    skips with the solver's own message until DDA accepts Barton–Bandis (it can assemble with
-    ``laws.dispatch.tangent_stiffness`` and commit each converged step with
-    ``update_traction``), then runs and must pass unchanged."""
-    from rockdem.errors import SolverError
-
-    try:
-        dem = lab.dem_direct_shear(
-            "barton-bandis",
-            BB,
-            normal_stress=1e6,
-            shear_displacement=8e-3,
-            velocity=4e-3,
-            interval=0.01,
-            method="dda",
-        )
-    except (SolverError, SceneError) as err:
-        msg = str(err)
-        if "coulomb" in msg.lower() or "not available" in msg or "expected one of" in msg:
-            pytest.skip(f"DDA solver not yet available for Barton–Bandis ({msg})")
-        raise
+    """The same shear box with ``[solver] method = "dda"`` (the joint's own stiffness in the
+    springs, the law committed once per accepted step): within 2 % of the laboratory curve,
+    peak at δp, the lab's dilation. ``g2`` is lowered so that some steps are cut and redone:
+    the law's history must roll back with them, so the contacts' accumulated shear
+    displacement equals the slab's displacement (it would count every open–close iteration
+    and every cut attempt otherwise)."""
+    dda = lab.dem_direct_shear(
+        "barton-bandis",
+        BB,
+        normal_stress=1e6,
+        shear_displacement=8e-3,
+        velocity=4e-3,
+        interval=0.01,
+        method="dda",
+        solver_options=dict(g2=6e-5),
+    )
     ref = lab.direct_shear("barton-bandis", 1e6, 0.012, steps=6000, **BB)
-    u = dem.shear_displacement
-    live = dem.pushing & (u > 1e-5)
+    u = dda.shear_displacement
+    live = dda.pushing & (u > 1e-5)
     tau_lab = np.interp(u[live], ref.shear_displacement, ref.shear_stress)
-    err = np.max(np.abs(dem.shear_stress[live] - tau_lab)) / ref.peak()[1]
-    assert err <= 0.02, err
+    peak = ref.peak()[1]
+    err = np.max(np.abs(dda.shear_stress[live] - tau_lab)) / peak
+    assert err <= 0.02, err  # measured 0.52 %
+    assert np.max(dda.shear_stress) == pytest.approx(peak, rel=0.02)
+    assert u[live][np.argmax(dda.shear_stress[live])] == pytest.approx(3.7e-3, abs=0.1e-3)
+    dil_lab = np.interp(u[-1], ref.shear_displacement, ref.normal_displacement)
+    assert dda.normal_displacement[-1] == pytest.approx(dil_lab, rel=0.02)
+    assert dda.ledger["dt_cuts"] > 0  # the rollback was exercised
+    # the slab (centroid) and the joint move together up to the slab's elastic strain
+    assert np.max(np.abs(u - dda.slab_displacement)) < 1e-3 * u[-1]
+    assert abs(dda.energy["relative_residual"]) < 1e-6

@@ -242,3 +242,17 @@ def test_evolution_choice_is_read_by_name():
     law = get_law("rate-state")
     assert law.validate({**RS, "evolution": "slip"}, "t")["evolution"] == 1.0
     assert law.validate(RS, "t")["evolution"] == 0.0
+
+
+def test_dda_refuses_rate_state_naming_the_law_the_solver_and_the_reason():
+    """DDA cannot use the rate-and-state law (its implicit, dissipative step would suppress
+    the stick-slip instability the law exists for): refused at build time with the joint, the
+    law, the solver and the reason; the same scene with DEM builds."""
+    from rockdem.model import build_model
+
+    prm = dict(kn=1e10, ks=1e10, mu0=0.6, a=0.01, b=0.015, dc=1e-5)
+    with pytest.raises(SceneError, match="'rate-state' cannot be used by the 'dda' solver") as e:
+        build_model(lab.dem_scene("rate-state", prm, method="dda"))
+    msg = str(e.value)
+    assert "[[joint]] 'joint'" in msg and "stick-slip" in msg and 'method = "dem"' in msg
+    assert build_model(lab.dem_scene("rate-state", prm, method="dem")).joint_law.size == 2

@@ -31,7 +31,10 @@ class DemShearTest:
 
     time (s), shear_displacement (m, ≥ 0 in the pushing direction), shear_stress (Pa, ≥ 0 when
     resisting the push), normal_stress (Pa), normal_displacement (m, slab rise since the start of
-    pushing), rotation (rad), plus the solver's energy ledger and cost at the end.
+    pushing), rotation (rad), slab_displacement (m, the slab centroid's horizontal displacement:
+    the geometric shear displacement the contacts' accumulated one must equal), plus the
+    solver's energy ledger, its own ledger (``solver.ledger()``: steps, cuts, iterations) and
+    cost at the end.
     """
 
     time: np.ndarray
@@ -41,7 +44,9 @@ class DemShearTest:
     normal_displacement: np.ndarray
     rotation: np.ndarray
     pushing: np.ndarray
+    slab_displacement: np.ndarray
     energy: dict
+    ledger: dict
     steps: int
     dt: float
     wall_seconds: float
@@ -167,6 +172,7 @@ def dem_direct_shear(law: str, params: dict, **kw) -> DemShearTest:
                 float(np.sum(c["normal_stress"][sel] * lengths)) / total,
                 y,
                 solver.pos[slab, 2],
+                solver.pos[slab, 0] - solver.pos0[slab, 0],
             )
         )
     wall = wallclock.perf_counter() - t0
@@ -182,7 +188,9 @@ def dem_direct_shear(law: str, params: dict, **kw) -> DemShearTest:
         normal_displacement=a[:, 4] - (y_push if y_push is not None else 0.0),
         rotation=a[:, 5],
         pushing=a[:, 0] >= settle,
+        slab_displacement=a[:, 6],
         energy=solver.energy(),
+        ledger=solver.ledger(),
         steps=solver.steps,
         dt=float(getattr(solver, "dt", math.nan)),
         wall_seconds=wall,
