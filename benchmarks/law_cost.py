@@ -23,9 +23,11 @@ Figures (ns per contact-update, best of ``--rounds``):
 
 each relative to Coulomb (target ≤ 2×). Then the Coulomb wall's same figures in two temporary
 git worktrees — the last commit without these laws (before; ``--before REF`` to choose) and the
-same commit with this work's law files copied in (after), so that other edits do not enter
-the comparison — each measured in fresh processes, alternating (target: within 5 %). The
-worktrees are removed at the end. Nothing is asserted: the script measures and prints.
+same commit with this work's files copied in (after: the law files, the lab, and the DEM
+contact loop, DEM driver and narrow phase, which differ from the before commit's only by this
+work — ``OWN_FILES``), so that other edits do not enter the comparison — each measured in
+fresh processes, alternating (target: within 5 %). The worktrees are removed at the end.
+Nothing is asserted: the script measures and prints.
 """
 
 from __future__ import annotations
@@ -80,6 +82,12 @@ OWN_FILES = [
     "rockdem/lab/__init__.py",
     "rockdem/lab/driver.py",
     "rockdem/lab/dem.py",
+    # the DEM contact loop and its ledger (the elastic energy is evaluated when the ledger is
+    # read, not in every step) and the narrow phase (keeps dilated contacts): identical to the
+    # "before" commit's but for this work's changes
+    "rockdem/solvers/dem_kernels.py",
+    "rockdem/solvers/dem.py",
+    "rockdem/contact/narrowphase2d.py",
 ]  # (model.py's capability check runs at build time only: not copied, so that other engineers'
 #    uncommitted edits of model.py stay out of the "after" tree)
 

@@ -352,6 +352,23 @@ def test_dem_block_sliding_under_constant_normal_load_follows_the_lab_curve():
     assert abs(dem.energy["relative_residual"]) < 1e-3
 
 
+def test_dilating_contacts_keep_their_history_at_the_default_tolerance():
+    """The shear box at the default ``[contact] tolerance`` (= rounding, 0.1 mm) dilates by
+    ~0.55 mm: the narrow phase keeps the joint's contacts (gap < tolerance + dilation), so
+    they carry their shear displacement (= the slab's) and stay compressed at σn to the end."""
+    scene = lab.dem_scene("barton-bandis", BB, shear_displacement=8e-3, velocity=4e-3)
+    assert scene.contact.tolerance is None  # the scene default
+    dem = lab.dem_direct_shear(
+        "barton-bandis", BB, normal_stress=1e6, shear_displacement=8e-3, velocity=4e-3
+    )
+    assert dem.normal_displacement[-1] > 5 * 1e-4  # five times the tolerance
+    live = dem.pushing & (dem.shear_displacement > 1e-4)
+    slip = dem.slab_displacement[live] - dem.slab_displacement[live][0]
+    us = dem.shear_displacement[live] - dem.shear_displacement[live][0]
+    assert np.max(np.abs(us - slip)) < 1e-3 * us[-1]
+    assert dem.normal_stress[-1] == pytest.approx(1e6, rel=0.01)
+
+
 def test_dda_block_sliding_follows_the_lab_curve():
     """The same shear box with ``[solver] method = "dda"`` (the joint's own stiffness in the
     springs, the law committed once per accepted step): within 2 % of the laboratory curve,

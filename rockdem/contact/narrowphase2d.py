@@ -22,7 +22,11 @@ Two parallel touching edges therefore share their overlap length equally between
 contacts, and an isolated corner gets a length of order h, continuous in the angle between the
 faces (no jump when a face contact lifts to a corner contact).
 
-Contacts are emitted when gap < tolerance; rows are written sorted by (pair, corner).
+Contacts are emitted when gap < tolerance; rows are written sorted by (pair, corner). A
+contact of a dilating joint law (:func:`detect_contacts_2d_kept`) is also kept, with its
+history, while its gap is below tolerance + its accumulated dilation u_dil: its walls stand
+apart by the dilation while the joint is still compressed (σn is a function of overlap + u_dil),
+so the user need not raise the tolerance above the dilation expected.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ from rockdem.contact.layout import (
     KIND_CORNER,
     KIND_EDGE,
 )
+from rockdem.laws.dispatch import dilation_opening, may_dilate
 
 _BIG = 1e300
 _END_TOL = 1e-9
@@ -256,6 +261,92 @@ def detect_contacts_2d(
     cint,
     cgeo,
 ):
+    """Detect all contacts of the candidate pairs (see :func:`_detect`)."""
+    # No previous contacts: the history arguments are placeholders, never read.
+    return _detect(
+        pairs,
+        n_pairs,
+        core,
+        vertex_offsets,
+        piece_block,
+        rounding,
+        edge_joint,
+        block_material,
+        pair_joint,
+        tolerance,
+        cint,
+        cgeo,
+        0,
+        cint,
+        cgeo,
+        edge_joint,
+        cgeo,
+    )
+
+
+@njit(cache=True)
+def detect_contacts_2d_kept(
+    pairs,
+    n_pairs,
+    core,
+    vertex_offsets,
+    piece_block,
+    rounding,
+    edge_joint,
+    block_material,
+    pair_joint,
+    tolerance,
+    cint,
+    cgeo,
+    n_old,
+    cint_old,
+    chist_old,
+    joint_law,
+    params,
+):
+    """Detect all contacts, keeping the previous contacts of dilating joints while their gap is
+    below tolerance + their dilation (see :func:`_detect`)."""
+    return _detect(
+        pairs,
+        n_pairs,
+        core,
+        vertex_offsets,
+        piece_block,
+        rounding,
+        edge_joint,
+        block_material,
+        pair_joint,
+        tolerance,
+        cint,
+        cgeo,
+        n_old,
+        cint_old,
+        chist_old,
+        joint_law,
+        params,
+    )
+
+
+@njit(cache=True, inline="always")
+def _detect(
+    pairs,
+    n_pairs,
+    core,
+    vertex_offsets,
+    piece_block,
+    rounding,
+    edge_joint,
+    block_material,
+    pair_joint,
+    tolerance,
+    cint,
+    cgeo,
+    n_old,
+    cint_old,
+    chist_old,
+    joint_law,
+    params,
+):
     """Detect all contacts of the candidate pairs.
 
     Parameters
@@ -276,6 +367,11 @@ def detect_contacts_2d(
     tolerance : float
         Contacts are kept while gap < tolerance (m).
     cint, cgeo : contact arrays, out (see :mod:`rockdem.contact.layout`)
+    n_old, cint_old, chist_old : int, (C, N_CINT) int64, (C, N_CHIST) float64
+        The previous contacts (sorted by pair, corner; 0: none). When a joint of the scene may
+        dilate (:func:`rockdem.laws.dispatch.may_dilate`), a previous contact is kept while its
+        gap < tolerance + its dilation u_dil (:func:`~rockdem.laws.dispatch.dilation_opening`).
+    joint_law : (n_joints,) int64 ; params : (n_joints, PARAM_WIDTH) float64
 
     Returns
     -------
@@ -285,6 +381,22 @@ def detect_contacts_2d(
     n_pieces = piece_block.shape[0]
     capacity = cint.shape[0]
     n = 0
+    # Largest dilation among the previous contacts (0 unless a joint may dilate: a scene
+    # without dilation pays one comparison per joint).
+    keep_max = 0.0
+    if n_old > 0:
+        dilating = False
+        for j in range(joint_law.shape[0]):
+            if may_dilate(joint_law[j], params[j]):
+                dilating = True
+        if dilating:
+            for i in range(n_old):
+                jo = cint_old[i, CI_JOINT]
+                if jo >= 0 and may_dilate(joint_law[jo], params[jo]):
+                    u = dilation_opening(joint_law[jo], chist_old, i)
+                    if u > keep_max:
+                        keep_max = u
+    i_old = 0
     for k in range(n_pairs):
         lo = pairs[k, 0]
         hi = pairs[k, 1]
@@ -294,7 +406,7 @@ def detect_contacts_2d(
             pb = hi if side == 0 else lo
             ra = rounding[pa]
             rb = rounding[pb]
-            reach = ra + rb + tolerance
+            reach = ra + rb + tolerance + keep_max
             a0 = vertex_offsets[pa]
             a1 = vertex_offsets[pa + 1]
             b0 = vertex_offsets[pb]
@@ -307,7 +419,28 @@ def detect_contacts_2d(
                 dist, kind, feat, nx, ny, fx, fy = closest_feature(px, py, core, b0, b1, reach)
                 gap = dist - ra - rb
                 if gap >= tolerance:
-                    continue
+                    if keep_max == 0.0:
+                        continue
+                    # A previous contact (same pair and corner: keys are visited in order)
+                    # whose dilation still holds its walls apart is kept.
+                    while i_old < n_old and (
+                        cint_old[i_old, CI_PAIR] < code
+                        or (cint_old[i_old, CI_PAIR] == code and cint_old[i_old, CI_VERTEX] < v)
+                    ):
+                        i_old += 1
+                    if not (
+                        i_old < n_old
+                        and cint_old[i_old, CI_PAIR] == code
+                        and cint_old[i_old, CI_VERTEX] == v
+                    ):
+                        continue
+                    jo = cint_old[i_old, CI_JOINT]
+                    if (
+                        jo < 0
+                        or not may_dilate(joint_law[jo], params[jo])
+                        or gap >= tolerance + dilation_opening(joint_law[jo], chist_old, i_old)
+                    ):
+                        continue
                 if kind == KIND_CORNER and side == 1:
                     # Keep a mutual corner–corner contact once, from the lower piece.
                     d2, k2, f2, _, _, _, _ = closest_feature(

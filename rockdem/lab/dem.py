@@ -10,9 +10,9 @@ The joint's shear displacement and stresses are read from the contacts themselve
 weighted means over the base–slab contacts), so the result can be compared with the laboratory
 driver point by point in shear displacement.
 
-Dilating joints open geometrically (the slab rises by the dilation): the contact detection
-tolerance is set above the largest dilation expected (``tolerance``), otherwise the contact
-would be dropped once the gap exceeds it and re-form without its history.
+Dilating joints open geometrically (the slab rises by the dilation): the DEM narrow phase keeps
+a dilating joint's contact while its gap is below the tolerance plus its dilation, so the
+default ``[contact] tolerance`` (= rounding) is enough (``tolerance`` may still be given).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def dem_scene(
     ramp: float = 0.2,
     interval: float = 0.01,
     damping: float = 0.3,
-    tolerance: float = 2e-3,
+    tolerance: float | None = None,
     rounding: float = 1e-4,
     method: str = "dem",
     solver_options: dict | None = None,

@@ -37,6 +37,8 @@ Entry points (all ``@njit``, callable from any solver kernel; none allocates or 
     The contact's accumulated dilation u_dil (m, ≥ 0): the gap up to which a dilated joint is
     still closed (its normal stress is a function of overlap + u_dil). 0 for laws without
     dilation (rate-state).
+``may_dilate(law_id, prm) -> bool``
+    Whether contacts of a joint can accumulate dilation (the narrow phase keeps those).
 ``hydraulic_aperture(law_id, prm, chist, c, overlap) -> (E, e)``
     Mechanical and hydraulic aperture (m) of laws that define them (Barton–Bandis); NaN, NaN
     for the others.
@@ -67,6 +69,7 @@ from rockdem.laws.coulomb import (
     KS,
     TAN_PHI,
     TAN_PHI_R,
+    TAN_PSI,
     coulomb_update,
 )
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
@@ -178,6 +181,15 @@ def dilation_opening(law_id, chist, c):
         return 0.0
     u = chist[c, CH_LAW]
     return u if u > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def may_dilate(law_id, prm):
+    """True when contacts of this joint can accumulate dilation: every law with a dilation
+    state except a Coulomb joint with ψ = 0 (rate-state has none)."""
+    if law_id == COULOMB_ID:
+        return prm[TAN_PSI] > 0.0
+    return law_id != RATE_STATE_ID
 
 
 @njit(cache=True)

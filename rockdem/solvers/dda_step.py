@@ -3,8 +3,9 @@
 One step from time t (all compiled; Python runs once per chunk of steps):
 
     [pair rebuild + RCM order if a block moved > margin/2] → core vertices c + F·X_body
-    → detect_contacts_2d (tolerance ≥ 2 × the largest per-step displacement allowed, so no
-      contact can be missed) → carry_history → gradients of every gap and slip
+    → detect_contacts_2d_kept (tolerance ≥ 2 × the largest per-step displacement allowed, so
+      no contact can be missed; a dilating joint's contact also while its gap is below that
+      plus its dilation) → carry_history → gradients of every gap and slip
     attempt(Δt): driven displacements, block terms (elastic, inertia, body force, stress,
       fixed points, point loads), initial contact states from the history
       open–close iteration: assemble → solve → evaluate gaps/slips → new states, until no state
@@ -31,7 +32,7 @@ from numba import njit
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.history import carry_history
 from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
-from rockdem.contact.narrowphase2d import detect_contacts_2d
+from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
 from rockdem.solvers import dda_linalg as L
@@ -329,7 +330,7 @@ def run_chunk(
                     _order_unknowns(n_pairs, pairs, piece_block, uidx, nu, order_pos)
                 isim[I_REBUILD] = 0
                 isim[I_NREBUILDS] += 1
-            ncn = detect_contacts_2d(
+            ncn = detect_contacts_2d_kept(
                 pairs,
                 isim[I_NPAIRS],
                 core_world,
@@ -342,6 +343,11 @@ def run_chunk(
                 cfg[C_DET_TOL],
                 nint,
                 ngeo,
+                nc,
+                cint,
+                chist,
+                joint_law,
+                joint_params,
             )
             if ncn > nint.shape[0]:
                 isim[I_NEEDED] = ncn

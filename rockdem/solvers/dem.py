@@ -495,6 +495,18 @@ class DemSolver:
     def energy(self) -> dict:
         """Energy ledger (J per m thickness) at the last completed step."""
         a = self.acc
+        # The contacts' elastic energy is a function of their current state, evaluated here
+        # (not in every step: benchmarks/law_cost.py).
+        b = self.buf
+        a[K.A_ELASTIC] = K.contact_elastic_energy(
+            int(self.isim[K.I_NCONT]),
+            b.cint,
+            b.cgeo,
+            b.chist,
+            b.cflag,
+            self.model.joint_law,
+            self.model.params,
+        )
         e0 = float(a[K.A_ELASTIC0])
         terms = {
             "kinetic": float(a[K.A_KINETIC]),

@@ -60,7 +60,7 @@ from rockdem.contact.layout import (
     CI_BLOCK_B,
     CI_JOINT,
 )
-from rockdem.contact.narrowphase2d import detect_contacts_2d
+from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 from rockdem.laws.dispatch import elastic_energy_density, update_traction
 
 # Status codes returned by run_chunk.
@@ -205,8 +205,10 @@ def contact_forces(
         only to a compressed contact and never making its normal stress tensile.
     frc : (n_blocks, 3), out
         [Fx, Fy, M] from contacts (N/m, N·m/m), zeroed here.
-    acc : (N_ACC,) accumulators (friction dissipation added; elastic energy, overlap ratios and
-        mean contact force written).
+    acc : (N_ACC,) accumulators (friction dissipation added; overlap ratios and mean contact
+        force written). The elastic energy the contacts store is a function of their state
+        alone: :func:`contact_elastic_energy` evaluates it when the ledger is read, not here in
+        every step (a law branch per contact and step that a Coulomb-only scene would pay).
 
     Returns
     -------
@@ -215,7 +217,6 @@ def contact_forces(
         index — or ``-2 - index`` when a law returned NaN.
     """
     frc[:, :] = 0.0
-    elastic = 0.0
     friction = 0.0
     viscous = 0.0
     max_ovl_size = 0.0
@@ -284,7 +285,6 @@ def contact_forces(
         frc[b, 1] -= fy
         frc[b, 2] -= rbx * fy - rby * fx
         if cflag[c, CF_STATE] != 0:
-            elastic += length * elastic_energy_density(law, params[j], chist[c, CH_SN], ts)
             sum_force += math.sqrt(fx * fx + fy * fy)
             n_active += 1
         if overlap > 0.0:
@@ -296,7 +296,6 @@ def contact_forces(
                 max_ovl_len = r
     acc[A_FRICTION] += friction
     acc[A_VISCOUS] += viscous
-    acc[A_ELASTIC] = elastic
     acc[A_OVL_SIZE_NOW] = max_ovl_size
     if max_ovl_size > acc[A_MAX_OVL_SIZE]:
         acc[A_MAX_OVL_SIZE] = max_ovl_size
@@ -304,6 +303,28 @@ def contact_forces(
         acc[A_MAX_OVL_LEN] = max_ovl_len
     acc[A_MEAN_FORCE] = sum_force / n_active if n_active > 0 else 0.0
     return -1
+
+
+@njit(cache=True)
+def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params):
+    """Elastic energy stored in the contact springs (J per m thickness): Σ over closed
+    contacts of L × ``elastic_energy_density(law, σn, τ)`` — the same sum, in the same order,
+    that a step's contact loop would form from the history it just wrote.
+
+    Parameters
+    ----------
+    n : int
+    cint, cgeo, chist, cflag : current contact arrays (rows ``:n``)
+    joint_law : (n_joints,) int64 ; params : (n_joints, PARAM_WIDTH) float64
+    """
+    elastic = 0.0
+    for c in range(n):
+        if cflag[c, CF_STATE] != 0:
+            j = cint[c, CI_JOINT]
+            elastic += cgeo[c, CG_LEN] * elastic_energy_density(
+                joint_law[j], params[j], chist[c, CH_SN], chist[c, CH_TS]
+            )
+    return elastic
 
 
 @njit(cache=True)
@@ -591,7 +612,7 @@ def run_chunk(
             ref_pos[:, :] = pos
             isim[I_REBUILD] = 0
             isim[I_NREBUILDS] += 1
-        nc = detect_contacts_2d(
+        nc = detect_contacts_2d_kept(
             pairs,
             isim[I_NPAIRS],
             core_world,
@@ -604,6 +625,11 @@ def run_chunk(
             tol,
             nint,
             ngeo,
+            isim[I_NCONT],
+            cint,
+            chist,
+            joint_law,
+            params,
         )
         if nc > nint.shape[0]:
             isim[I_NEEDED] = nc
@@ -639,6 +665,7 @@ def run_chunk(
             isim[I_BAD2] = nint[c, CI_BLOCK_B]
             return (NO_LAW if bad >= 0 else UNSTABLE_NAN), swapped
         if isim[I_STEP] == 0:
+            acc[A_ELASTIC] = contact_elastic_energy(nc, nint, ngeo, nhist, nflag, joint_law, params)
             acc[A_ELASTIC0] = acc[A_ELASTIC]
         if acc[A_OVL_SIZE_NOW] > cfg[C_OVL_LIMIT]:
             c, ratio = _worst_overlap(nc, nint, ngeo, size)
