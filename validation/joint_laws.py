@@ -8,10 +8,10 @@ tolerance; writes figures (matplotlib, Agg) into ``--out``.
 1. Barton–Bandis, PHYSICS.md §5 worked example (JRC0 = 10, JCS0 = 100 MPa, φr = 28°, L0 = 0.1 m,
    Ln = 1 m): JRCn, JCSn, τp at σn = 1 and 5 MPa (± 0.5 %, the peaks of laboratory curves),
    δp ≈ 3.7 mm, Bandis closure tending to Vm, hydraulic aperture, cyclic shear (figure), and a
-   DEM shear box (a slab pushed across a base under its weight) against the laboratory curve
-   (± 2 % of the peak). PHYSICS.md's numbers were re-derived from the formulas of Barton &
-   Bandis (1982) and Barton & Choubey (1977): they agree (JRCn = 6.3096, JCSn = 50.119 MPa,
-   τp = 0.80190 and 3.41273 MPa, δp = 3.673 mm).
+   shear box (a slab pushed across a base under its weight) run with DEM and with DDA against
+   the laboratory curve (± 2 % of the peak). PHYSICS.md's numbers were re-derived from the
+   formulas of Barton & Bandis (1982) and Barton & Choubey (1977): they agree (JRCn = 6.3096,
+   JCSn = 50.119 MPa, τp = 0.80190 and 3.41273 MPa, δp = 3.673 mm).
 2. Continuously yielding: φm − φ = (φm0 − φ) exp(−up/R) (± 1 %), with φm and up measured from
    the shear curve alone; the stiffness right after a reversal is ks (elastic restart).
 3. Rate-and-state: Δμss = (a − b) ln(V2/V1) after velocity steps (± 1 %; aging, slip, and
@@ -31,6 +31,7 @@ import argparse
 import math
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -195,52 +196,73 @@ def barton_bandis(quick: bool, figs: dict) -> list[Check]:
             "of work",
         )
     )
-    # DEM shear box vs the laboratory curve.
+    # DEM and DDA shear boxes vs the laboratory curve (the default [contact] tolerance: the
+    # narrow phase keeps the dilating contacts).
     u_dem = 6e-3 if quick else 12e-3
-    t0 = time.perf_counter()
-    dem = lab.dem_direct_shear(
-        "barton-bandis",
-        BB,
-        normal_stress=1 * MPA,
-        shear_displacement=u_dem,
-        velocity=4e-3 if quick else 2e-3,
-    )
-    wall = time.perf_counter() - t0
     ref = lab.direct_shear("barton-bandis", 1 * MPA, bb_path(0.015, 6000, dp), **BB)
-    figs["bb_dem"] = (dem, ref)
-    u = dem.shear_displacement
-    live = dem.pushing & (u > 1e-5)
-    tau_lab = np.interp(u[live], ref.shear_displacement, ref.shear_stress)
     peak = ref.peak()[1]
-    err = float(np.max(np.abs(dem.shear_stress[live] - tau_lab)) / peak)
-    extra = {"steps": dem.steps, "wall s": round(wall, 2)}
-    rows.append(
-        Check("DEM vs lab: max |Δτ| / τp along the curve", 0.0, err, 0.02, "max", "-", extra=extra)
-    )
-    rows.append(
-        Check("DEM peak τ", peak / MPA, float(np.max(dem.shear_stress)) / MPA, 0.02, "rel", "MPa")
-    )
-    dil = float(np.interp(u[-1], ref.shear_displacement, ref.normal_displacement))
-    rows.append(
-        Check(
-            f"DEM dilation at us = {u[-1] * 1e3:.1f} mm",
-            dil * 1e3,
-            float(dem.normal_displacement[-1]) * 1e3,
-            0.02,
-            "rel",
-            "mm",
+    for method in ("dem", "dda"):
+        name = method.upper()
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # DDA: "local damping is not used by DDA"
+            box = lab.dem_direct_shear(
+                "barton-bandis",
+                BB,
+                normal_stress=1 * MPA,
+                shear_displacement=u_dem,
+                velocity=4e-3 if quick else 2e-3,
+                method=method,
+            )
+        wall = time.perf_counter() - t0
+        figs[f"bb_{method}"] = (box, ref)
+        u = box.shear_displacement
+        live = box.pushing & (u > 1e-5)
+        tau_lab = np.interp(u[live], ref.shear_displacement, ref.shear_stress)
+        err = float(np.max(np.abs(box.shear_stress[live] - tau_lab)) / peak)
+        extra = {"steps": box.steps, "wall s": round(wall, 2)}
+        rows.append(
+            Check(
+                f"{name} vs lab: max |Δτ| / τp along the curve",
+                0.0,
+                err,
+                0.02,
+                "max",
+                "-",
+                extra=extra,
+            )
         )
-    )
-    rows.append(
-        Check(
-            "DEM energy ledger relative residual",
-            0.0,
-            float(dem.energy["relative_residual"]),
-            1e-3,
-            "max",
-            "-",
+        rows.append(
+            Check(
+                f"{name} peak τ",
+                peak / MPA,
+                float(np.max(box.shear_stress)) / MPA,
+                0.02,
+                "rel",
+                "MPa",
+            )
         )
-    )
+        dil = float(np.interp(u[-1], ref.shear_displacement, ref.normal_displacement))
+        rows.append(
+            Check(
+                f"{name} dilation at us = {u[-1] * 1e3:.1f} mm",
+                dil * 1e3,
+                float(box.normal_displacement[-1]) * 1e3,
+                0.02,
+                "rel",
+                "mm",
+            )
+        )
+        rows.append(
+            Check(
+                f"{name} energy ledger relative residual",
+                0.0,
+                float(box.energy["relative_residual"]),
+                1e-3,
+                "max",
+                "-",
+            )
+        )
     return rows
 
 
@@ -546,19 +568,26 @@ def write_figures(out: Path, figs: dict) -> list[Path]:
         dem, ref = figs["bb_dem"]
         fig, ax = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
         ax[0].plot(ref.shear_displacement * 1e3, ref.shear_stress / MPA, label="laboratory driver")
-        m = dem.pushing
-        ax[0].plot(
-            dem.shear_displacement[m] * 1e3,
-            dem.shear_stress[m] / MPA,
-            ".",
-            ms=3,
-            label="DEM shear box",
-        )
+        ax[1].plot(ref.shear_displacement * 1e3, ref.normal_displacement * 1e3)
+        for key, mark, label in (("bb_dem", ".", "DEM shear box"), ("bb_dda", "x", "DDA")):
+            if key not in figs:
+                continue
+            box = figs[key][0]
+            m = box.pushing
+            ax[0].plot(
+                box.shear_displacement[m] * 1e3,
+                box.shear_stress[m] / MPA,
+                mark,
+                ms=3,
+                label=label,
+            )
+            ax[1].plot(
+                box.shear_displacement[m] * 1e3, box.normal_displacement[m] * 1e3, mark, ms=3
+            )
         ax[0].set_ylabel("shear stress (MPa)")
         ax[0].legend()
-        ax[0].set_title("Barton–Bandis joint: DEM vs laboratory driver (σn = 1 MPa)")
-        ax[1].plot(ref.shear_displacement * 1e3, ref.normal_displacement * 1e3)
-        ax[1].plot(dem.shear_displacement[m] * 1e3, dem.normal_displacement[m] * 1e3, ".", ms=3)
+        ax[0].set_title("Barton–Bandis joint: DEM and DDA vs laboratory driver (σn = 1 MPa)")
+        m = dem.pushing
         ax[1].set_xlim(0, dem.shear_displacement[-1] * 1e3 * 1.05)
         ax[1].set_ylim(-0.02, max(0.05, 1.2 * float(np.max(dem.normal_displacement[m])) * 1e3))
         ax[1].set_xlabel("shear displacement (mm)")
