@@ -319,8 +319,8 @@ def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params):
     """
     elastic = 0.0
     for c in range(n):
-        if cflag[c, CF_STATE] != 0:
-            j = cint[c, CI_JOINT]
+        j = cint[c, CI_JOINT]
+        if cflag[c, CF_STATE] != 0 and j >= 0:
             elastic += cgeo[c, CG_LEN] * elastic_energy_density(
                 joint_law[j], params[j], chist[c, CH_SN], chist[c, CH_TS]
             )
