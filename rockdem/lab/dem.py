@@ -10,9 +10,9 @@ The joint's shear displacement and stresses are read from the contacts themselve
 weighted means over the base–slab contacts), so the result can be compared with the laboratory
 driver point by point in shear displacement.
 
-Dilating joints open geometrically (the slab rises by the dilation): the contact detection
-tolerance is set above the largest dilation expected (``tolerance``), otherwise the contact
-would be dropped once the gap exceeds it and re-form without its history.
+Dilating joints open geometrically (the slab rises by the dilation): the DEM narrow phase keeps
+a dilating joint's contact while its gap is below the tolerance plus its dilation, so the
+default ``[contact] tolerance`` (= rounding) is enough (``tolerance`` may still be given).
 """
 
 from __future__ import annotations
@@ -31,7 +31,10 @@ class DemShearTest:
 
     time (s), shear_displacement (m, ≥ 0 in the pushing direction), shear_stress (Pa, ≥ 0 when
     resisting the push), normal_stress (Pa), normal_displacement (m, slab rise since the start of
-    pushing), rotation (rad), plus the solver's energy ledger and cost at the end.
+    pushing), rotation (rad), slab_displacement (m, the slab centroid's horizontal displacement:
+    the geometric shear displacement the contacts' accumulated one must equal), plus the
+    solver's energy ledger, its own ledger (``solver.ledger()``: steps, cuts, iterations) and
+    cost at the end.
     """
 
     time: np.ndarray
@@ -41,7 +44,9 @@ class DemShearTest:
     normal_displacement: np.ndarray
     rotation: np.ndarray
     pushing: np.ndarray
+    slab_displacement: np.ndarray
     energy: dict
+    ledger: dict
     steps: int
     dt: float
     wall_seconds: float
@@ -64,7 +69,7 @@ def dem_scene(
     ramp: float = 0.2,
     interval: float = 0.01,
     damping: float = 0.3,
-    tolerance: float = 2e-3,
+    tolerance: float | None = None,
     rounding: float = 1e-4,
     method: str = "dem",
     solver_options: dict | None = None,
@@ -167,6 +172,7 @@ def dem_direct_shear(law: str, params: dict, **kw) -> DemShearTest:
                 float(np.sum(c["normal_stress"][sel] * lengths)) / total,
                 y,
                 solver.pos[slab, 2],
+                solver.pos[slab, 0] - solver.pos0[slab, 0],
             )
         )
     wall = wallclock.perf_counter() - t0
@@ -182,7 +188,9 @@ def dem_direct_shear(law: str, params: dict, **kw) -> DemShearTest:
         normal_displacement=a[:, 4] - (y_push if y_push is not None else 0.0),
         rotation=a[:, 5],
         pushing=a[:, 0] >= settle,
+        slab_displacement=a[:, 6],
         energy=solver.energy(),
+        ledger=solver.ledger(),
         steps=solver.steps,
         dt=float(getattr(solver, "dt", math.nan)),
         wall_seconds=wall,

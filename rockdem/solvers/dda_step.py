@@ -3,8 +3,9 @@
 One step from time t (all compiled; Python runs once per chunk of steps):
 
     [pair rebuild + RCM order if a block moved > margin/2] → core vertices c + F·X_body
-    → detect_contacts_2d (tolerance ≥ 2 × the largest per-step displacement allowed, so no
-      contact can be missed) → carry_history → gradients of every gap and slip
+    → detect_contacts_2d_kept (tolerance ≥ 2 × the largest per-step displacement allowed, so
+      no contact can be missed; a dilating joint's contact also while its gap is below that
+      plus its dilation) → carry_history → gradients of every gap and slip
     attempt(Δt): driven displacements, block terms (elastic, inertia, body force, stress,
       fixed points, point loads), initial contact states from the history
       open–close iteration: assemble → solve → evaluate gaps/slips → new states, until no state
@@ -31,7 +32,7 @@ from numba import njit
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.history import carry_history
 from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
-from rockdem.contact.narrowphase2d import detect_contacts_2d
+from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
 from rockdem.solvers import dda_linalg as L
@@ -312,6 +313,7 @@ def run_chunk(
     block_material,
     pair_joint,
     joint_params,
+    joint_law,
     pad,
     is_large,
     piece_free,
@@ -413,7 +415,7 @@ def run_chunk(
                     _order_unknowns(n_pairs, pairs, piece_block, uidx, nu, order_pos)
                 isim[I_REBUILD] = 0
                 isim[I_NREBUILDS] += 1
-            ncn = detect_contacts_2d(
+            ncn = detect_contacts_2d_kept(
                 pairs,
                 isim[I_NPAIRS],
                 core_world,
@@ -426,6 +428,11 @@ def run_chunk(
                 cfg[C_DET_TOL],
                 nint,
                 ngeo,
+                nc,
+                cint,
+                chist,
+                joint_law,
+                joint_params,
             )
             if ncn > nint.shape[0]:
                 isim[I_NEEDED] = ncn
@@ -513,7 +520,20 @@ def run_chunk(
                 mw,
             )
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
-            C.contact_attempt(nc, cw, cs, dknown, cint, chist, scale * scale)
+            C.contact_attempt(
+                nc,
+                cw,
+                cs,
+                dknown,
+                cint,
+                cgeo,
+                chist,
+                cflag,
+                joint_law,
+                joint_params,
+                dt_try,
+                scale * scale,
+            )
             for u in range(nu):
                 for k in range(6):
                     dsol[u, k] = dprev[u, k] * scale
@@ -605,6 +625,8 @@ def run_chunk(
             chist,
             cflag,
             joint_params,
+            joint_law,
+            sim[S_DT_TRY],
             cfg[C_SHEAR_RATIO],
             dsol,
             dknown,
@@ -679,7 +701,7 @@ def run_chunk(
         if pen > 1.0 and p < cfg[C_PEN_MAX]:
             p_new = min(10.0 * p, cfg[C_PEN_MAX])
             acc[A_PENALTY_WORK] += C.rescale_penalty(
-                nc, cw, cflag, chist, p_new / p, cfg[C_SHEAR_RATIO]
+                nc, cw, cs, cflag, chist, p_new / p, cfg[C_SHEAR_RATIO]
             )
             if isim[I_PEN_RAISES] == 0:
                 sim[S_RAISE_T] = sim[S_TIME]
@@ -720,7 +742,21 @@ def run_chunk(
         unbal = tmp[4]
         t1 = sim[S_TIME] + dt
         B.move_driven(drv_block, drv_kind, drv_off, drv_tab, drv_cum, drv_x, t1, dknown, bs)
-        C.commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, cfg[C_SHEAR_RATIO], tmp)
+        C.commit_contacts(
+            nc,
+            cw,
+            cs,
+            cint,
+            cgeo,
+            chist,
+            cflag,
+            size,
+            cfg[C_SHEAR_RATIO],
+            joint_law,
+            joint_params,
+            dt,
+            tmp,
+        )
         acc[A_SPRING] = tmp[0]
         acc[A_FRICTION] += tmp[1]
         acc[A_ALGO] += tmp[2]
