@@ -39,18 +39,19 @@ from rockdem.contact.layout import (
     N_CINT,
 )
 from rockdem.contact.narrowphase2d import detect_contacts_2d
-from rockdem.errors import SceneError, SolverError
+from rockdem.errors import SceneError
 from rockdem.geometry.blocks import FREE
 from rockdem.model import Model, critical_time_step
 from rockdem.physics import loads as L
 from rockdem.solvers import dem_kernels as K
 from rockdem.solvers.rbsm_dem import DemBonds
+from rockdem.solvers.state_reader import StateReader
 
 #: Wall-clock length of one compiled chunk when advance() must be able to pause on a deadline
 #: (one Python call per chunk: negligible overhead, and a pause is at most this late).
 CHUNK_SECONDS = 0.2
 #: Layout version of checkpoint_state(); restore_state() refuses other versions.
-STATE_VERSION = 1
+STATE_VERSION = 2  # 2: water, bolt and bond state added
 # State arrays whose shapes are fixed by the model (restored in place).
 _FIXED_ARRAYS = (
     "pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg", "lacc",
@@ -378,46 +379,15 @@ class DemSolver:
             If the state is of another solver, layout version or model size, or an array has
             the wrong shape.
         """
-
-        def scalar(key):
-            if key not in state:
-                raise SolverError(f"checkpoint state has no '{key}'")
-            return np.asarray(state[key]).item()
-
-        if scalar("method") != self.method:
-            raise SolverError(
-                f"checkpoint state is of solver '{scalar('method')}', not '{self.method}'"
-            )
-        if scalar("state_version") != STATE_VERSION:
-            raise SolverError(
-                f"checkpoint state layout version {scalar('state_version')} is not "
-                f"{STATE_VERSION} (written by another rockdem version)"
-            )
         b = self.model.blocks
         sizes = {
             "n_blocks": b.n_blocks,
             "n_pieces": b.n_pieces,
             "n_vertices": int(b.vertex_offsets[-1]),
         }
-        for key, value in sizes.items():
-            if scalar(key) != value:
-                raise SolverError(f"checkpoint state has {key} = {scalar(key)}, model {value}")
-
-        def array(key, shape, dtype):
-            if key not in state:
-                raise SolverError(f"checkpoint state has no '{key}'")
-            a = np.asarray(state[key])
-            if a.dtype != dtype or a.shape != tuple(shape):
-                raise SolverError(
-                    f"checkpoint array '{key}' has shape {a.shape} and dtype {a.dtype}, "
-                    f"expected {shape} {np.dtype(dtype)}"
-                )
-            return a
-
-        fixed = {
-            name: array(name, getattr(self, name).shape, getattr(self, name).dtype)
-            for name in _FIXED_ARRAYS
-        }
+        reader = StateReader(state, self.method, STATE_VERSION, sizes)
+        scalar, array = reader.scalar, reader.array
+        fixed = reader.like(self, _FIXED_ARRAYS)
         nc = int(fixed["isim"][K.I_NCONT])
         npairs = int(fixed["isim"][K.I_NPAIRS])
         pairs = array("pairs", (npairs, 2), np.int64)
