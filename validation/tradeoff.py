@@ -23,7 +23,7 @@ on three cases with a reference solution:
   the rigid solution reaches 30° (solved by scipy's solve_ivp to 1e-12).
 
 For each run: relative error |obtained − expected| / expected, wall time of ``rockdem.run``
-(kernels loaded beforehand, so compile time is excluded), steps. Output: a printed table per
+(kernels loaded beforehand, so compile time is excluded; best of 3 for runs under 0.5 s), steps. Output: a printed table per
 case, ``tradeoff.csv`` and ``tradeoff.png`` (log error against log wall time, the Pareto front
 drawn, defaults marked) in ``--out`` (default ``tradeoff-out``), and where the default sits
 relative to the front's knee (the front point farthest from the chord joining the front's ends
@@ -124,10 +124,18 @@ def topple_blocks():
 
 
 # --------------------------------------------------------------------------- runs
-def _timed(scene) -> tuple[rockdem.Result, float]:
+def _timed(scene, short: float = 0.5, repeats: int = 3) -> tuple[rockdem.Result, float]:
+    """Run ``scene``; the wall time of a run shorter than ``short`` seconds is the best of
+    ``repeats`` runs (millisecond runs on a shared machine scatter by ×2–×5; the results are
+    identical, the runs being deterministic)."""
     t0 = time.perf_counter()
     res = rockdem.run(scene, progress=False)
     wall = time.perf_counter() - t0
+    if wall < short:
+        for _ in range(repeats - 1):
+            t0 = time.perf_counter()
+            rockdem.run(scene, progress=False)
+            wall = min(wall, time.perf_counter() - t0)
     if res.summary["status"] != "completed":
         raise RuntimeError(f"{scene.scene.name}: {res.summary['status']} {res.summary['message']}")
     return res, wall
