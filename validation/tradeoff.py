@@ -23,11 +23,11 @@ on three cases with a reference solution:
   the rigid solution reaches 30° (solved by scipy's solve_ivp to 1e-12).
 
 For each run: relative error |obtained − expected| / expected, wall time of ``rockdem.run``
-(kernels loaded beforehand, so compile time is excluded; best of 3 for runs under 0.5 s), steps. Output: a printed table per
-case, ``tradeoff.csv`` and ``tradeoff.png`` (log error against log wall time, the Pareto front
-drawn, defaults marked) in ``--out`` (default ``tradeoff-out``), and where the default sits
-relative to the front's knee (the front point farthest from the chord joining the front's ends
-in log–log coordinates).
+(kernels loaded beforehand, so compile time is excluded; best of 3 for runs under 0.5 s),
+steps. Output: a printed table per case, ``tradeoff.csv`` and ``tradeoff.png`` (log error
+against log wall time, the Pareto front drawn, defaults marked) in ``--out`` (default
+``tradeoff-out``), and where the default sits relative to the front's knee (the front point
+farthest from the chord joining the front's ends in log–log coordinates).
 
 Exit code 1 if the default setting of a case is dominated by more than a factor 10 in both error
 and time at once (the defaults are then badly placed); otherwise 0. ``--quick`` runs fewer
