@@ -30,9 +30,12 @@ max overlap / contact len.  1e-2       1e-1      overlap comparable with the con
 Δt / Δt_crit (DEM)          1          1         above the bound the explicit scheme may diverge
 =========================== ========== ========= ==================================================
 
-DDA adds: steps accepted without open–close convergence (poor), penalty raised during the run
-(check: the penetration limit was reached), friction states left pending at the iteration cap
-(check). A quasi-static run that ended without reaching its unbalanced-force ratio is "check".
+DDA adds: penalty raised during the run (check: the penetration limit was reached), friction
+states left pending at the iteration cap (check); a step that does not converge after all its
+time-step cuts stops the run as unstable (poor). Static RBSM: load steps left without a
+converged equilibrium (poor). A quasi-static run that ended without reaching its
+unbalanced-force ratio is "check". An indicator the solver does not measure is not graded and
+is listed under ``not_measured``.
 """
 
 from __future__ import annotations
@@ -66,8 +69,9 @@ def assess(summary: dict) -> dict:
     Returns
     -------
     dict
-        ``{"verdict": "good" | "check" | "poor", "notes": [str, ...]}``: a note per indicator
-        that is not "good", naming the value, its threshold and what to change.
+        ``{"verdict": "good" | "check" | "poor", "notes": [str, ...], "not_measured":
+        [str, ...]}``: a note per indicator that is not "good", naming the value, its threshold
+        and what to change; the indicators this solver does not report.
     """
     verdict = "good"
     notes: list[str] = []
@@ -82,37 +86,53 @@ def assess(summary: dict) -> dict:
 
     if summary.get("status") == "unstable":
         worse("poor", f"the run became unstable ({summary.get('message', '')})")
-    residual = abs(float(summary.get("energy", {}).get("relative_residual", 0.0)))
-    worse(
-        _grade(residual, RESIDUAL),
-        f"energy balance residual {residual:.3g} of the largest energy term (good <= "
-        f"{RESIDUAL[0]:g}): reduce the time step (dt_safety, or DDA dt) if it is not due to a "
-        "few impacts",
-    )
-    ovl = float(summary.get("max_overlap_to_size", 0.0))
-    worse(
-        _grade(ovl, OVERLAP_SIZE),
-        f"largest overlap {ovl:.3g} of the block size (good <= {OVERLAP_SIZE[0]:g}): raise the "
-        "joint stiffness (kn, or the DDA penalty)",
-    )
-    ovl_len = float(summary.get("max_overlap_to_length", 0.0))
-    worse(
-        _grade(ovl_len, OVERLAP_LENGTH),
-        f"largest overlap {ovl_len:.3g} of its contact length (good <= {OVERLAP_LENGTH[0]:g}): "
-        "raise the joint stiffness",
-    )
+    # An indicator a solver does not measure is not graded (the static RBSM solver has no
+    # energy ledger and no contact overlaps); it is listed under "not_measured".
+    missing = []
+    energy = summary.get("energy") or {}
+    if "relative_residual" in energy:
+        residual = abs(float(energy["relative_residual"]))
+        worse(
+            _grade(residual, RESIDUAL),
+            f"energy balance residual {residual:.3g} of the largest energy term (good <= "
+            f"{RESIDUAL[0]:g}): reduce the time step (dt_safety, or DDA dt) if it is not due to "
+            "a few impacts",
+        )
+    else:
+        missing.append("energy balance")
+    if "max_overlap_to_size" in summary:
+        ovl = float(summary["max_overlap_to_size"])
+        worse(
+            _grade(ovl, OVERLAP_SIZE),
+            f"largest overlap {ovl:.3g} of the block size (good <= {OVERLAP_SIZE[0]:g}): raise "
+            "the joint stiffness (kn, or the DDA penalty)",
+        )
+    else:
+        missing.append("overlap / block size")
+    if "max_overlap_to_length" in summary:
+        ovl_len = float(summary["max_overlap_to_length"])
+        worse(
+            _grade(ovl_len, OVERLAP_LENGTH),
+            f"largest overlap {ovl_len:.3g} of its contact length (good <= "
+            f"{OVERLAP_LENGTH[0]:g}): raise the joint stiffness",
+        )
+    else:
+        missing.append("overlap / contact length")
     if summary.get("solver") == "dem":
         ratio = float(summary.get("dt_ratio", 0.0))
         if ratio > 1.0:
             worse("poor", f"dt is {ratio:.3g} x the stability bound dt_crit")
-    if summary.get("solver") == "dda":
-        unconverged = int(summary.get("oci_unconverged_steps", 0))
+    if summary.get("solver") == "rbsm":
+        unconverged = int(summary.get("unconverged_equilibria", 0))
         if unconverged:
             worse(
                 "poor",
-                f"{unconverged} step(s) accepted without open-close convergence: reduce dt or "
-                "raise max_oci_iterations",
+                f"{unconverged} load step(s) ended without a converged equilibrium after bond "
+                "breaking",
             )
+    if summary.get("solver") == "dda":
+        # (A step that does not converge after all its time-step cuts stops the run as
+        # unstable, which is graded above.)
         raises = int(summary.get("penalty_raises", 0))
         if raises:
             worse(
@@ -134,4 +154,4 @@ def assess(summary: dict) -> dict:
             f"quasi-static run ended at the duration without reaching equilibrium (unbalanced "
             f"ratio {float(summary.get('unbalanced_ratio', math.nan)):.3g})",
         )
-    return {"verdict": verdict, "notes": notes}
+    return {"verdict": verdict, "notes": notes, "not_measured": missing}

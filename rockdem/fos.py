@@ -146,6 +146,10 @@ class FosSettings:
         def bad(key, expected):
             raise FosError(f"fos setting '{key}' = {getattr(self, key)!r}; expected {expected}")
 
+        for key in ("settle_factor", "decay", "damping", "f_max"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                bad(key, "a finite number")
         for key in ("tolerance", "start", "f_min", "creep", "fail_displacement", "ratio_limit"):
             v = getattr(self, key)
             if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
@@ -584,8 +588,6 @@ def factor_of_safety(
         else:
             hi = mid
     converged = lo is not None and hi is not None and hi - lo <= cfg.tolerance
-    if lo is not None and hi is not None and lo > hi:  # non-monotone trials: say so
-        notes.append("a stable trial lies above an unstable one: stability is not monotone in F")
     factor = 0.5 * (lo + hi) if lo is not None and hi is not None else None
     result = FosResult(
         factor=factor,

@@ -23,7 +23,26 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-VALIDATION_DIR = Path(__file__).resolve().parents[1] / "validation"
+
+def find_validation_dir() -> Path:
+    """The folder of the validation scripts: ``$ROCKDEM_VALIDATION_DIR`` if set, else the
+    ``validation/`` folder beside the package (editable install or source checkout), else
+    ``./validation`` (a regular install run from the repository's root). The scripts are not
+    part of the installed package; the first candidate is returned when none exists, for the
+    error message."""
+    import os
+
+    candidates = []
+    if os.environ.get("ROCKDEM_VALIDATION_DIR"):
+        candidates.append(Path(os.environ["ROCKDEM_VALIDATION_DIR"]))
+    candidates += [Path(__file__).resolve().parents[1] / "validation", Path.cwd() / "validation"]
+    for folder in candidates:
+        if (folder / "common.py").is_file():
+            return folder.resolve()
+    return candidates[0]
+
+
+VALIDATION_DIR = find_validation_dir()
 
 
 def _flatten(tables) -> list:
@@ -128,8 +147,9 @@ def main(full: bool = False, only=None, list_only: bool = False) -> int:
         return 0
     if not VALIDATION_DIR.is_dir():
         print(
-            f"error: the validation scripts are not installed (expected {VALIDATION_DIR}); "
-            "run rockdem validate from a source checkout",
+            f"error: the validation scripts were not found (looked for {VALIDATION_DIR} and "
+            "./validation); run rockdem validate from the repository's root or set "
+            "ROCKDEM_VALIDATION_DIR",
             file=sys.stderr,
         )
         return 2

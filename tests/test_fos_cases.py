@@ -52,13 +52,6 @@ def test_v2_dry_by_dda_static():
     assert r.bracket[1] - r.bracket[0] <= 0.01
 
 
-needs_water_and_bolts = pytest.mark.skipif(
-    not S.scene_supports("water", "bolts"),
-    reason="no [water]/[[bolt]] scene tables in this rockdem yet (slope-physics branch)",
-)
-
-
-@needs_water_and_bolts
 @pytest.mark.parametrize("variant", ["water", "bolt", "water+bolt"])
 def test_v2_water_and_bolt_rows_by_strength_reduction(variant):
     """Hoek & Bray: crack full of water 0.794, dry with the bolt 1.695, both 1.000 (± 2 %)."""

@@ -79,12 +79,6 @@ def _fos_extra(r) -> dict:
     return {"lo": lo, "hi": hi, "trials": len(r.trials), "wall s": round(r.wall_s, 2)}
 
 
-def scene_supports(*attrs: str) -> bool:
-    """Whether this rockdem's Scene has the given tables (slope-physics branch)."""
-    fields = rockdem.Scene.__dataclass_fields__
-    return all(a in fields for a in attrs)
-
-
 def v2_scene(variant: str):
     """cases/v2_planar_slide.toml with water in the crack and/or the 1000 kN/m bolt at 36°.
 
@@ -146,19 +140,6 @@ def v2_rows(quick: bool = False) -> list[Check]:
         )
     for variant in ("water", "bolt", "water+bolt"):
         label = f"V2 {variant}, SRF of the plane [DEM]"
-        if not scene_supports("water", "bolts"):
-            rows.append(
-                Check(
-                    label,
-                    V2_PUBLISHED[variant],
-                    math.nan,
-                    None,
-                    "info",
-                    note="skipped: this rockdem has no [water]/[[bolt]] scene tables yet "
-                    "(slope-physics branch)",
-                )
-            )
-            continue
         r = factor_of_safety(v2_scene(variant), joints=["plane"], solver="dem")
         rows.append(
             Check(

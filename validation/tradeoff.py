@@ -219,7 +219,10 @@ def goodman_bray_trials(quick: bool) -> list[Trial]:
             t0 = time.perf_counter()
             r = factor_of_safety(GB_CASE, solver=method, tolerance=tol)
             wall = time.perf_counter() - t0
-            phi = math.degrees(math.atan(math.tan(math.radians(GB_PHI)) / r.factor))
+            if r.factor is None:  # no factor in the search range: a failed row
+                phi = math.nan
+            else:
+                phi = math.degrees(math.atan(math.tan(math.radians(GB_PHI)) / r.factor))
             steps = sum(t.steps for t in r.trials)
             default = tol == 0.01
             trials.append(

@@ -95,8 +95,12 @@ def bolt_loads(step, pos, bolt_blocks, par, state, frc):
         dx = bx - ax
         dy = by - ay
         ell = math.sqrt(dx * dx + dy * dy)
-        ex = dx / ell
-        ey = dy / ell
+        if ell > 0.0:
+            ex = dx / ell
+            ey = dy / ell
+        else:  # both anchors at one point (the blocks have crushed the bolt): no axis
+            ex = 0.0
+            ey = 0.0
         ka = par[i, BP_KA]
         ny = par[i, BP_YIELD]
         t0 = par[i, BP_T0]
