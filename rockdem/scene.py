@@ -1207,10 +1207,10 @@ def _validate_slope_loads(scene: Scene) -> None:
         )
     method = scene.solver.method
     for present, table in ((scene.water is not None, "[water]"), (bool(scene.bolts), "[[bolt]]")):
-        if present and method != "dem":
+        if present and method not in ("dem", "dda"):
             raise SceneError(
-                f"{table} is applied by the explicit DEM solver only (method = 'dem'); the "
-                f"'{method}' solver cannot apply these configuration-dependent loads yet",
+                f"{table} is applied by the DEM and DDA solvers only (method = 'dem' or 'dda'); "
+                f"the '{method}' solver cannot apply these configuration-dependent loads yet",
                 table,
             )
 

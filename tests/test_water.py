@@ -223,11 +223,11 @@ def test_water_scene_keys_are_strict_and_documented_errors():
         scene_from_dict(
             {**base, "scene": {"gravity": [1.0, -9.81]}, "water": {"surface": [[0, 1], [1, 1]]}}
         )
-    with pytest.raises(SceneError, match="explicit DEM solver only"):
+    with pytest.raises(SceneError, match="DEM and DDA solvers only"):
         scene_from_dict(
             {
                 **base,
-                "solver": {"method": "dda", "duration": 0.1},
+                "solver": {"method": "rbsm", "duration": 0.1},
                 "water": {"surface": [[0, 1], [1, 1]]},
             }
         )

@@ -39,19 +39,31 @@ from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.model import Model
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
+from rockdem.solvers import dda_interactions as W
 from rockdem.solvers import dda_setup as U
 from rockdem.solvers import dda_step as S
 
 _PAUSED = S.PAUSED
 #: Layout version of :meth:`DdaSolver.checkpoint_state` (bump when its arrays change meaning).
-STATE_VERSION = 1
+STATE_VERSION = 2
 #: Solver arrays of fixed shape that are state (everything the next steps read before writing):
 #: block state (positions, F, velocities, stresses, strains, displacements), the scalars (time,
 #: Δt and its cut/regrowth state, penalty after raises, counters), accumulators (energy
 #: ledger), settings changed during the run (the open–close tolerance scale follows penalty
 #: raises), the Verlet reference and world vertices, the last step's solution (first guess of
 #: the next) and the RCM order of the unknowns (it sets the rounding of the direct solve).
-_FIXED_ARRAYS = ("bs", "sim", "isim", "acc", "cfg", "ref", "core_world", "dprev", "order_pos")
+_FIXED_ARRAYS = (
+    "bs",
+    "sim",
+    "isim",
+    "acc",
+    "cfg",
+    "ref",
+    "core_world",
+    "dprev",
+    "order_pos",
+    "bolt_state",
+)
 #: Wall-clock length of one compiled chunk when advance() must watch a deadline (s).
 _WALL_CHUNK_S = 0.2
 
@@ -157,12 +169,45 @@ class DdaSolver:
         self.isim[S.I_REBUILD] = 1
         self.acc = np.zeros(S.N_ACC)
         self.cfg = U.config(model, self.settings, self.det_tol, cell)
+        self._init_interactions()
         self.kinetic0 = self._kinetic()
         self.cfg[S.C_KINETIC0] = self.kinetic0
         self.compute_seconds = 0.0
         self._check_initial_contacts()
 
     # ------------------------------------------------------------------ allocation
+    def _init_interactions(self) -> None:
+        """Water and bolt arrays (rockdem.solvers.dda_interactions); empty when undeclared."""
+        b = self.model.blocks
+        n1 = max(self.nu, 1)
+        water = self.model.water
+        self.w_on = (b.kind[self.ublk] == FREE).astype(np.int8)
+        self.wload = np.zeros((n1, 6))
+        if water is not None:
+            sf = np.asarray(water.surface, float)
+            self.w_xs = np.ascontiguousarray(sf[:, 0])
+            self.w_zs = np.ascontiguousarray(sf[:, 1])
+            self.cfg[S.C_WATER] = 1.0
+            self.cfg[S.C_GAMMA_W] = float(water.unit_weight)
+        else:
+            self.w_xs = np.zeros(1)
+            self.w_zs = np.zeros(1)
+        bolts = self.model.bolts
+        nbolt = 0 if bolts is None else len(bolts.names)
+        if nbolt:
+            self.bolt_blocks = np.ascontiguousarray(bolts.blocks, dtype=np.int64)
+            self.bolt_par = np.ascontiguousarray(bolts.par, dtype=np.float64)
+        else:
+            self.bolt_blocks = np.zeros((0, 2), np.int64)
+            self.bolt_par = np.zeros((0, 15))
+        self.bolt_state = np.zeros((nbolt, W.N_BOLT))
+        if nbolt:
+            self.bolt_state[:, W.BT_N] = self.bolt_par[:, 7]  # the pretension T0
+        self.bolt_elastic0 = bolts.initial_elastic() if nbolt else 0.0
+        self.bk = np.zeros((nbolt, 36))
+        self.bf = np.zeros((nbolt, 6))
+        self.bu = np.full(nbolt, -1, np.int64)
+
     def _alloc_contact_work(self, cap: int) -> None:
         self.cw = np.zeros((cap, C.N_CW))
         self.cs = np.zeros((cap, C.N_CS), np.int64)
@@ -322,6 +367,9 @@ class DdaSolver:
                 mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative, self.drv_x,
                 self.fp_block, self.fp_body, self.fp_target,
                 self.pl_block, self.pl_body, self.pl_force,
+                self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
+                self.wload, self.bolt_blocks, self.bolt_par, self.bolt_state,
+                self.bk, self.bf, self.bu,
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
@@ -612,10 +660,48 @@ class DdaSolver:
             - terms["penalty_change_work"]
             - self.kinetic0
         )
+        residual += self._interaction_terms(terms)
         scale = max(abs(v) for v in terms.values()) or 1.0
         terms["residual"] = residual
         terms["relative_residual"] = residual / scale
         return terms
+
+    def _interaction_terms(self, terms: dict) -> float:
+        """Water and bolt terms of the ledger (added to ``terms``); their share of the residual.
+
+        ``water_work`` is the work of the water loads, Σ Fwᵀ D over the steps (an input, like
+        boundary work); ``bolt_elastic`` N²/(2 k_a) + ½ k_s |s|², ``bolt_plastic_dissipated``
+        Σ N_y |Δδp|, ``bolt_algorithmic_dissipated`` the implicit scheme's ½ Dᵀ K D of the bolt
+        springs; ``initial_bolt_elastic`` the pretension's energy Σ T0²/(2 k_a).
+        """
+        a = self.acc
+        extra = 0.0
+        if self.model.water is not None:
+            terms["water_work"] = float(a[S.A_WATER_WORK])
+            extra -= terms["water_work"]
+        if len(self.bolt_state):
+            el = float(a[S.A_BOLT_ELASTIC]) if self.steps else self.bolt_elastic0
+            terms["bolt_elastic"] = el
+            terms["bolt_plastic_dissipated"] = float(a[S.A_BOLT_PLASTIC])
+            terms["bolt_algorithmic_dissipated"] = float(a[S.A_BOLT_ALGO])
+            terms["initial_bolt_elastic"] = self.bolt_elastic0
+            extra += el + float(a[S.A_BOLT_PLASTIC] + a[S.A_BOLT_ALGO]) - self.bolt_elastic0
+        return extra
+
+    def bolt_forces(self) -> dict:
+        """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
+        bolts = self.model.bolts
+        if bolts is None:
+            return {}
+        st = self.bolt_state
+        return {
+            name: {
+                "axial_force": float(st[i, W.BT_N] * bolts.spacing[i]),
+                "shear_force": float(st[i, W.BT_S] * bolts.spacing[i]),
+                "plastic_elongation": float(st[i, W.BT_DP]),
+            }
+            for i, name in enumerate(bolts.names)
+        }
 
     def state_columns(self) -> dict:
         """History columns (one value per block): DEM's six, then :meth:`extra_columns`."""
@@ -719,6 +805,8 @@ class DdaSolver:
             "max_overlap_to_length": float(self.acc[S.A_MAX_OVL_LEN]),
             "unbalanced_ratio": float(self.acc[S.A_RATIO]),
         }
+        if self.model.bolts is not None:
+            out["bolts"] = self.bolt_forces()
         self._runtime_warnings(out)
         return out
 

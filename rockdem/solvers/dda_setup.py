@@ -28,7 +28,7 @@ import warnings
 import numpy as np
 
 from rockdem.errors import SceneError, SolverError
-from rockdem.geometry.blocks import FIXED, FREE
+from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import TAN_PSI
 from rockdem.solvers import dda_blocks as B
@@ -99,6 +99,7 @@ def resolve(model) -> dict:
             notes.append(
                 f"joint '{model.joint_names[j]}': dilation is not modelled by DDA (ignored)"
             )
+    _check_bolts(model, unknown, src)
     if s.local_damping > 0.0:
         notes.append("[solver] damping (Cundall local damping) is not used by DDA; use k01 < 1")
     if s.penalty <= 1.0:
@@ -126,6 +127,37 @@ def resolve(model) -> dict:
         "dt_max": dt_max,
         "notes": notes,
     }
+
+
+def _check_bolts(model, unknown, src) -> None:
+    """DDA bolts need at most one end in an unknown block and no end in a driven block.
+
+    A bolt between two unknown blocks would add an off-diagonal 6 × 6 term outside the contact
+    structure the linear solvers are built from; a driven end would move without its work being
+    booked. Both are refused with the bolt named.
+    """
+    bolts = model.bolts
+    if bolts is None:
+        return
+    b = model.blocks
+    for i, name in enumerate(bolts.names):
+        ia, ib = (int(k) for k in bolts.blocks[i])
+        where = f"{src}[[bolt]] '{name}'"
+        if unknown[ia] and unknown[ib]:
+            raise SceneError(
+                f"the bolt joins blocks '{b.names[ia]}' and '{b.names[ib]}', both moving: "
+                "method = \"dda\" supports bolts from a moving block to a fixed block only "
+                "(with fixed_blocks = \"rigid\"); use method = \"dem\" for bolts between "
+                "moving blocks",
+                where,
+            )
+        for k in (ia, ib):
+            if b.kind[k] == DRIVEN:
+                raise SceneError(
+                    f"the bolt ends in block '{b.names[k]}', which is driven by a [[motion]]: "
+                    "method = \"dda\" supports bolts to fixed blocks only; use method = \"dem\"",
+                    where,
+                )
 
 
 def block_arrays(model, settings):

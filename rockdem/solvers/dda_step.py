@@ -34,6 +34,7 @@ from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
 from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
+from rockdem.solvers import dda_interactions as W
 from rockdem.solvers import dda_linalg as L
 
 # Status codes (OK and EQUILIBRIUM have the DEM solver's values: the runner reads them).
@@ -137,8 +138,12 @@ N_ISIM = 29
     A_FIXED,
     A_MAX_RELEASED,
     A_MAX_WORK,
-) = range(16)
-N_ACC = 16
+    A_WATER_WORK,
+    A_BOLT_ELASTIC,
+    A_BOLT_PLASTIC,
+    A_BOLT_ALGO,
+) = range(20)
+N_ACC = 20
 # float64 settings `cfg`.
 (
     C_GX,
@@ -167,8 +172,10 @@ N_ACC = 16
     C_KINETIC0,
     C_KE_FACTOR,
     C_KE_FLOOR,
-) = range(26)
-N_CFG = 26
+    C_WATER,
+    C_GAMMA_W,
+) = range(28)
+N_CFG = 28
 
 
 @njit(cache=True)
@@ -366,6 +373,18 @@ def run_chunk(
     pl_block,
     pl_body,
     pl_force,
+    w_on,
+    outline_offsets,
+    outline_body,
+    w_xs,
+    w_zs,
+    wload,
+    bolt_blocks,
+    bolt_par,
+    bolt_state,
+    bk,
+    bf,
+    bu,
 ):
     """Advance until ``t_target`` (s) is reached exactly, or an event; see the module doc.
 
@@ -476,6 +495,13 @@ def run_chunk(
                 isim[I_BAD] = bad
                 sim[S_BAD_VALUE] = ratio
                 return UNSTABLE_OVERLAP, swapped
+            # Water and bolt terms on the start-of-step geometry (dda_interactions).
+            if cfg[C_WATER] != 0.0:
+                W.water_terms(
+                    bs, ublk, w_on, outline_offsets, outline_body, w_xs, w_zs, cfg[C_GAMMA_W], wload
+                )
+            if bolt_blocks.shape[0] > 0:
+                W.bolt_terms(bs, uidx, bolt_blocks, bolt_par, bolt_state, bk, bf, bu)
             isim[I_CUTS_STEP] = 0
             isim[I_PHASE] = PH_SETUP
             continue
@@ -512,6 +538,7 @@ def run_chunk(
                 fb,
                 mw,
             )
+            W.add_terms(wload, cfg[C_WATER] != 0.0, bk, bf, bu, kb, fb)
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
             C.contact_attempt(nc, cw, cs, dknown, cint, chist, scale * scale)
             for u in range(nu):
@@ -711,7 +738,14 @@ def run_chunk(
             pl_body,
             pl_force,
         )
+        work_w, algo_bolt = W.step_work(wload, cfg[C_WATER] != 0.0, bk, bu, dsol)
         B.update_blocks(bs, bc, ublk, dsol, dt, cfg[C_K01], cfg[C_EXACT] != 0.0, mw, tmp)
+        acc[A_WATER_WORK] += work_w
+        acc[A_BOLT_ALGO] += algo_bolt
+        if bolt_blocks.shape[0] > 0:
+            acc[A_BOLT_ELASTIC], acc[A_BOLT_PLASTIC] = W.bolt_commit(
+                bs, bolt_blocks, bolt_par, bolt_state
+            )
         acc[A_KINETIC] = tmp[0]
         acc[A_DAMPING] += tmp[1]
         acc[A_STRAIN] = tmp[2]
@@ -765,7 +799,7 @@ def run_chunk(
         # once it is committed): this state is the first one past the limit.
         if -potential > acc[A_MAX_RELEASED]:
             acc[A_MAX_RELEASED] = -potential
-        work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK]
+        work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK] + acc[A_WATER_WORK]
         if work_in > acc[A_MAX_WORK]:
             acc[A_MAX_WORK] = work_in
         source = cfg[C_KINETIC0] + acc[A_MAX_RELEASED] + acc[A_MAX_WORK]

@@ -1,0 +1,345 @@
+"""DDA loads from the scene's water table and rock bolts (kernels; flag-gated, no allocation).
+
+Both enter Shi's system of one step as block terms of the unknown blocks, evaluated on the
+geometry at the *start* of the step (not per open–close iteration: the loads would then depend
+on the trial solution, which makes the system unsymmetric and the iteration chase a moving
+right-hand side; the start-of-step geometry is also what the contact gradients linearise about).
+The lag is one step of motion, O(Δu) in the load.
+
+Water (``[water]``, :mod:`rockdem.physics.water`)
+    Pressure p = γw max(0, z_w(x) − z) on every edge of a FREE block's deformed outline, split
+    at the phreatic polyline's kinks and where the head changes sign, each part a trapezoidal
+    load −p n of resultant R = γw l (h0 + h1)/2 at its centre of pressure P (fraction
+    (h0 + 2 h1)/(3 (h0 + h1)) of the part). With X, Y linear along the part, ∫ t X dl = R n X(P)
+    exactly, so the generalised load of the part is Tᵀ(P) f (f = −R n; ``dda_blocks.t_row``):
+    force, moment about the centroid (rotation column) and the work-conjugate loads of the
+    constant strains, (∫ f_x X, ∫ f_y Y, ½ ∫ (f_x Y + f_y X)) — the whole load is exact on the
+    step's start geometry, rigid part and strain part alike. Ledger: the work of the constant
+    load over the step, Σ Fwᵀ D, is booked (``water_work``, an input like the point loads'
+    boundary work). For a pressure field fixed in space it equals −ΔΦ, Φ = ∫_block p dA, up to
+    the second-order change of the load over the step.
+
+Bolts (``[[bolt]]``, :mod:`rockdem.physics.bolts`)
+    A bolt is a point-to-point spring between anchor A (material point of block a) and B (of
+    block b): axial N = T0 + k_a (ℓ − ℓ0 − δp), |N| ≤ N_y, and shear S = −k_s s across the
+    initial axis e0 (s = u − (u·e0) e0, u = (B − B0) − (A − A0)), as in the DEM. Linearised over
+    the step about the start geometry (e the current axis, P = I − e0 e0ᵀ), the end that belongs
+    to an unknown block gets K += Tᵀ (k_a e eᵀ + k_s P) T and F += Tᵀ f0 with f0 the bolt's force
+    on that end at the start of the step. Elastic–perfectly plastic, decided per step: a bolt at
+    yield at the start of the step (|N0| = N_y) has no axial stiffness in that step and carries
+    ±N_y as a load; after the step the axial force is recomputed from the moved anchors with the
+    DEM's return mapping (δp takes any excess over N_y, N_y |Δδp| is dissipated). So an elastic
+    bolt that reaches yield within a step overshoots for that one step, and a yielded bolt that
+    unloads does so one step late. Ledger: bolt elastic energy N²/(2 k_a) + ½ k_s |s|² from the
+    moved anchors, plastic work, and the implicit scheme's ½ Δᵀ K Δ (algorithmic). Only bolts
+    with at most one end in an unknown block are supported (the other end in a fixed block):
+    a bolt between two unknown blocks would couple them outside the contact structure of the
+    linear solvers, and the setup refuses it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rockdem.physics.bolts import (
+    BP_A0X,
+    BP_A0Y,
+    BP_AX,
+    BP_AY,
+    BP_B0X,
+    BP_B0Y,
+    BP_BX,
+    BP_BY,
+    BP_E0X,
+    BP_E0Y,
+    BP_KA,
+    BP_KS,
+    BP_L0,
+    BP_T0,
+    BP_YIELD,
+)
+from rockdem.physics.water import surface_height
+from rockdem.solvers import dda_blocks as B
+
+# Columns of the DDA bolt state ``bolt_state`` (n_bolts, N_BOLT).
+BT_DP, BT_N, BT_S, BT_W = range(4)
+N_BOLT = 4
+
+
+# --------------------------------------------------------------------------- water
+@njit(cache=True)
+def _part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy, row, out):
+    """Add Tᵀ(P) f of the trapezoidal part (ax, ay)–(bx, by), heads ha, hb ≥ 0, to ``out``."""
+    lx = bx - ax
+    ly = by - ay
+    length = math.sqrt(lx * lx + ly * ly)
+    hsum = ha + hb
+    if length == 0.0 or hsum <= 0.0:
+        return
+    resultant = gamma * length * 0.5 * hsum
+    xi = (ha + 2.0 * hb) / (3.0 * hsum)
+    B.t_row(ax + xi * lx - cx, ay + xi * ly - cy, -resultant * nx, -resultant * ny, row)
+    for i in range(6):
+        out[i] += row[i]
+
+
+@njit(cache=True)
+def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy, row, out):
+    """Load of the edge between parameters sa < sb (z_w linear there): wet side only."""
+    ax = x0 + sa * dx
+    ay = y0 + sa * dy
+    bx = x0 + sb * dx
+    by = y0 + sb * dy
+    ha = surface_height(xs, zs, ax) - ay
+    hb = surface_height(xs, zs, bx) - by
+    if ha <= 0.0 and hb <= 0.0:
+        return
+    if ha >= 0.0 and hb >= 0.0:
+        _part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy, row, out)
+        return
+    w = ha / (ha - hb)
+    mx = ax + w * (bx - ax)
+    my = ay + w * (by - ay)
+    if ha > 0.0:
+        _part(gamma, ax, ay, mx, my, ha, 0.0, nx, ny, cx, cy, row, out)
+    else:
+        _part(gamma, mx, my, bx, by, 0.0, hb, nx, ny, cx, cy, row, out)
+
+
+@njit(cache=True)
+def edge_terms(gamma, xs, zs, x0, y0, x1, y1, cx, cy, row, out):
+    """Add the generalised water load (6,) of edge (x0, y0) → (x1, y1) of a counter-clockwise
+    outline (block on the left; outward normal (dy, −dx)/l) about centroid (cx, cy) to ``out``.
+    ``row`` (6,) is scratch."""
+    dx = x1 - x0
+    dy = y1 - y0
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return
+    nx = dy / length
+    ny = -dx / length
+    sa = 0.0
+    n = xs.shape[0]
+    if dx != 0.0:
+        for i in range(n):
+            k = i if dx > 0.0 else n - 1 - i
+            s = (xs[k] - x0) / dx
+            if sa < s < 1.0:
+                _span(gamma, xs, zs, x0, y0, dx, dy, sa, s, nx, ny, cx, cy, row, out)
+                sa = s
+    _span(gamma, xs, zs, x0, y0, dx, dy, sa, 1.0, nx, ny, cx, cy, row, out)
+
+
+@njit(cache=True)
+def water_terms(bs, ublk, w_on, outline_offsets, outline_body, xs, zs, gamma, wload):
+    """Generalised water load of every unknown block on its current (deformed) outline.
+
+    Parameters
+    ----------
+    bs : (n_blocks, N_BS) float64
+        Block state (centroid, deformation gradient F; outline x = c + F X_body).
+    ublk : (nu,) int64 ; w_on : (nu,) int8
+        Block of each unknown; 1 where the block is FREE (water loads free blocks only).
+    outline_offsets : (n_blocks + 1,) int64 ; outline_body : (n_outline, 2) float64
+        Counter-clockwise outlines in the body frame (m).
+    xs, zs : (n_points,) float64 ; gamma : float
+        Phreatic polyline (m); γw (N/m³).
+    wload : (nu, 6) float64, out
+        Tᵀ f summed over the wet parts: (Fx, Fy, M, ∫fx X, ∫fy Y, ½∫(fx Y + fy X)) (N/m, N·m/m).
+    """
+    row = np.empty(6)
+    for u in range(ublk.shape[0]):
+        for i in range(6):
+            wload[u, i] = 0.0
+        if w_on[u] == 0:
+            continue
+        b = ublk[u]
+        cx = bs[b, B.BS_X]
+        cy = bs[b, B.BS_Y]
+        f11 = bs[b, B.BS_F11]
+        f12 = bs[b, B.BS_F12]
+        f21 = bs[b, B.BS_F21]
+        f22 = bs[b, B.BS_F22]
+        k0 = outline_offsets[b]
+        k1 = outline_offsets[b + 1]
+        px = cx + f11 * outline_body[k1 - 1, 0] + f12 * outline_body[k1 - 1, 1]
+        py = cy + f21 * outline_body[k1 - 1, 0] + f22 * outline_body[k1 - 1, 1]
+        for k in range(k0, k1):
+            qx = cx + f11 * outline_body[k, 0] + f12 * outline_body[k, 1]
+            qy = cy + f21 * outline_body[k, 0] + f22 * outline_body[k, 1]
+            edge_terms(gamma, xs, zs, px, py, qx, qy, cx, cy, row, wload[u])
+            px = qx
+            py = qy
+
+
+# --------------------------------------------------------------------------- bolts
+@njit(cache=True)
+def _anchor(bs, b, bx, by):
+    """Current offset (X, Y) from block b's centroid of its material point at body (bx, by)."""
+    return (
+        bs[b, B.BS_F11] * bx + bs[b, B.BS_F12] * by,
+        bs[b, B.BS_F21] * bx + bs[b, B.BS_F22] * by,
+    )
+
+
+@njit(cache=True)
+def _bolt_geometry(bs, bolt_blocks, par, i):
+    """(XA, YA, XB, YB, dx, dy, ℓ, sx, sy) of bolt i in the current configuration."""
+    a = bolt_blocks[i, 0]
+    b = bolt_blocks[i, 1]
+    xa, ya = _anchor(bs, a, par[i, BP_AX], par[i, BP_AY])
+    xb, yb = _anchor(bs, b, par[i, BP_BX], par[i, BP_BY])
+    ax = bs[a, B.BS_X] + xa
+    ay = bs[a, B.BS_Y] + ya
+    bx = bs[b, B.BS_X] + xb
+    by = bs[b, B.BS_Y] + yb
+    dx = bx - ax
+    dy = by - ay
+    ell = math.sqrt(dx * dx + dy * dy)
+    ux = (bx - par[i, BP_B0X]) - (ax - par[i, BP_A0X])
+    uy = (by - par[i, BP_B0Y]) - (ay - par[i, BP_A0Y])
+    along = ux * par[i, BP_E0X] + uy * par[i, BP_E0Y]
+    return xa, ya, xb, yb, dx, dy, ell, ux - along * par[i, BP_E0X], uy - along * par[i, BP_E0Y]
+
+
+@njit(cache=True)
+def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bk, bf, bu):
+    """Stiffness and load of every bolt on its unknown end, at the start of the step.
+
+    Parameters
+    ----------
+    bolt_blocks : (n_bolts, 2) int64 ; par : (n_bolts, N_BP) float64
+        Blocks a, b and parameters (rockdem.physics.bolts, per metre of thickness).
+    bolt_state : (n_bolts, N_BOLT) float64
+        Committed plastic elongation δp (m), axial force N (N/m), shear force, plastic work.
+    bk : (n_bolts, 36) out ; bf : (n_bolts, 6) out ; bu : (n_bolts,) int64 out
+        Tᵀ K T and Tᵀ f0 on the unknown end, and that end's unknown index (−1: none).
+    """
+    row = np.empty(6)
+    row2 = np.empty(6)
+    for i in range(bolt_blocks.shape[0]):
+        xa, ya, xb, yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
+        ex = dx / ell
+        ey = dy / ell
+        n0 = bolt_state[i, BT_N]
+        ks = par[i, BP_KS]
+        ka = par[i, BP_KA]
+        if abs(n0) >= par[i, BP_YIELD] * (1.0 - 1e-12):
+            ka = 0.0  # at yield: constant force ±N_y over this step
+        # Force on B: −N e − k_s s; on A the opposite.
+        fbx = -n0 * ex - ks * sx
+        fby = -n0 * ey - ks * sy
+        ua = uidx[bolt_blocks[i, 0]]
+        ub = uidx[bolt_blocks[i, 1]]
+        if ub >= 0:
+            u = ub
+            X, Y, fx, fy = xb, yb, fbx, fby
+        elif ua >= 0:
+            u = ua
+            X, Y, fx, fy = xa, ya, -fbx, -fby
+        else:
+            bu[i] = -1
+            continue
+        bu[i] = u
+        B.t_row(X, Y, fx, fy, bf[i])
+        # K = k_a e eᵀ + k_s (I − e0 e0ᵀ), projected: Tᵀ K T = Σ over the 2 × 2 entries.
+        e0x = par[i, BP_E0X]
+        e0y = par[i, BP_E0Y]
+        kxx = ka * ex * ex + ks * (1.0 - e0x * e0x)
+        kxy = ka * ex * ey - ks * e0x * e0y
+        kyy = ka * ey * ey + ks * (1.0 - e0y * e0y)
+        B.t_row(X, Y, 1.0, 0.0, row)
+        B.t_row(X, Y, 0.0, 1.0, row2)
+        for p in range(6):
+            for q in range(6):
+                bk[i, 6 * p + q] = (
+                    kxx * row[p] * row[q]
+                    + kxy * (row[p] * row2[q] + row2[p] * row[q])
+                    + kyy * row2[p] * row2[q]
+                )
+
+
+@njit(cache=True)
+def add_terms(wload, has_water, bk, bf, bu, kb, fb):
+    """kb += bolt stiffnesses, fb += water loads and bolt loads (the step's block terms)."""
+    if has_water:
+        for u in range(wload.shape[0]):
+            for i in range(6):
+                fb[u, i] += wload[u, i]
+    for i in range(bu.shape[0]):
+        u = bu[i]
+        if u < 0:
+            continue
+        for k in range(36):
+            kb[u, k] += bk[i, k]
+        for k in range(6):
+            fb[u, k] += bf[i, k]
+
+
+@njit(cache=True)
+def step_work(wload, has_water, bk, bu, dsol):
+    """(water work Σ Fwᵀ D, bolt algorithmic dissipation Σ ½ Dᵀ K D) of the accepted step."""
+    work = 0.0
+    if has_water:
+        for u in range(wload.shape[0]):
+            for i in range(6):
+                work += wload[u, i] * dsol[u, i]
+    algo = 0.0
+    for i in range(bu.shape[0]):
+        u = bu[i]
+        if u < 0:
+            continue
+        for p in range(6):
+            for q in range(6):
+                algo += 0.5 * dsol[u, p] * bk[i, 6 * p + q] * dsol[u, q]
+    return work, algo
+
+
+@njit(cache=True)
+def bolt_commit(bs, bolt_blocks, par, bolt_state):
+    """Axial force with the return mapping and shear force from the moved anchors (after the
+    block update); return (elastic energy, total plastic work) (J/m)."""
+    elastic = 0.0
+    plastic = 0.0
+    for i in range(bolt_blocks.shape[0]):
+        _xa, _ya, _xb, _yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
+        ka = par[i, BP_KA]
+        ks = par[i, BP_KS]
+        ny = par[i, BP_YIELD]
+        t0 = par[i, BP_T0]
+        dp = bolt_state[i, BT_DP]
+        stretch = ell - par[i, BP_L0]
+        n = t0 + ka * (stretch - dp)
+        dp_new = dp
+        if n > ny:
+            dp_new = stretch - (ny - t0) / ka
+            n = ny
+        elif n < -ny:
+            dp_new = stretch - (-ny - t0) / ka
+            n = -ny
+        bolt_state[i, BT_W] += ny * abs(dp_new - dp) if dp_new != dp else 0.0
+        bolt_state[i, BT_DP] = dp_new
+        bolt_state[i, BT_N] = n
+        ex = dx / ell
+        ey = dy / ell
+        bolt_state[i, BT_S] = ks * (sx * ey - sy * ex)
+        elastic += 0.5 * n * n / ka + 0.5 * ks * (sx * sx + sy * sy)
+        plastic += bolt_state[i, BT_W]
+    return elastic, plastic
+
+
+__all__ = [
+    "BT_DP",
+    "BT_N",
+    "BT_S",
+    "BT_W",
+    "N_BOLT",
+    "add_terms",
+    "bolt_commit",
+    "bolt_terms",
+    "step_work",
+    "water_terms",
+]
