@@ -87,11 +87,7 @@ def test_soft_elastic_bolt_static_equilibrium_force():
     tilted: static DDA settles where the bolt's axial component balances the drive. With the
     bolt nearly unrotated, N ≈ W sinθ / sinθT (shear stiffness 0)."""
     sc = dda_incline(
-        [
-            rockdem.Bolt(
-                name="B1", a=A_POINT, b=B_POINT, blocks=("slab", "base"), stiffness=1e5
-            )
-        ],
+        [rockdem.Bolt(name="B1", a=A_POINT, b=B_POINT, blocks=("slab", "base"), stiffness=1e5)],
         duration=100.0,
         dt=1.0,
         k01=0.0,

@@ -138,9 +138,7 @@ def floating_scene(density, level, duration=0.5, omega=0.0, young=5e9):
         scene=rockdem.SceneInfo(name="float", gravity=(0.0, -G)),
         materials=[rockdem.Material(name="rock", density=density, young=young, poisson=0.25)],
         joints=[
-            rockdem.Joint(
-                name="j", law="coulomb", params=dict(kn=1e10, ks=1e10, friction=30.0)
-            )
+            rockdem.Joint(name="j", law="coulomb", params=dict(kn=1e10, ks=1e10, friction=30.0))
         ],
         blocks=[
             rockdem.Block(

@@ -146,8 +146,8 @@ def _check_bolts(model, unknown, src) -> None:
         if unknown[ia] and unknown[ib]:
             raise SceneError(
                 f"the bolt joins blocks '{b.names[ia]}' and '{b.names[ib]}', both moving: "
-                "method = \"dda\" supports bolts from a moving block to a fixed block only "
-                "(with fixed_blocks = \"rigid\"); use method = \"dem\" for bolts between "
+                'method = "dda" supports bolts from a moving block to a fixed block only '
+                '(with fixed_blocks = "rigid"); use method = "dem" for bolts between '
                 "moving blocks",
                 where,
             )
@@ -155,7 +155,7 @@ def _check_bolts(model, unknown, src) -> None:
             if b.kind[k] == DRIVEN:
                 raise SceneError(
                     f"the bolt ends in block '{b.names[k]}', which is driven by a [[motion]]: "
-                    "method = \"dda\" supports bolts to fixed blocks only; use method = \"dem\"",
+                    'method = "dda" supports bolts to fixed blocks only; use method = "dem"',
                     where,
                 )
 
