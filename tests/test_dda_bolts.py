@@ -4,8 +4,8 @@ The bolted incline of tests/test_bolts.py (2 m × 1 m block on a flat fixed base
 by θ = 30°, φ = 20°, bolt from the block into the base at θT = 36° from the normal, up-slope),
 by DDA: pretensioned to its yield force the bolt holds the constant force T while the block
 slides away, a = [W sinθ − T sinθT − (W cosθ + T cosθT) tanφ] / m; an elastic bolt that holds
-the block; Hoek & Bray's V2 bolted row by strength reduction (1.695); checkpoint/restore;
-bolts DDA cannot carry are refused with the bolt named.
+the block; a bolt between two moving blocks (off-diagonal coupling) at the two-mass frequency;
+Hoek & Bray's V2 bolted rows by strength reduction (1.695, 1.000); checkpoint/restore.
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ from test_bolts import (  # noqa: E402
 )
 
 import rockdem  # noqa: E402
-from rockdem.errors import SceneError  # noqa: E402
 from rockdem.fos import factor_of_safety  # noqa: E402
 from rockdem.model import build_model  # noqa: E402
 from rockdem.solvers.dda import DdaSolver  # noqa: E402
@@ -116,18 +115,47 @@ def test_checkpoint_restore_is_bit_identical_with_a_bolt():
     assert np.array_equal(a.bs, b.bs) and np.array_equal(a.bolt_state, b.bolt_state)
 
 
-def test_bolt_between_two_moving_blocks_is_refused():
-    sc = dda_incline([])
-    sc.blocks.append(
-        rockdem.Block(
-            name="top", material="rock", vertices=[[0.0, 1.0], [2.0, 1.0], [2.0, 2.0], [0.0, 2.0]]
-        )
+def test_bolt_between_two_moving_blocks_oscillates_at_the_two_mass_frequency():
+    """Two free 1 m × 1 m blocks 2 m apart, no gravity, no contact, joined centroid to centroid
+    by an elastic bolt (k = 1e6 N/m); block b starts at v0 = 0.1 m/s along the axis. Relative
+    motion: ω = √(k/μ), μ = m/2, so at t = T/4 the bolt force is k v0/ω × exp(−ζ π/2) with the
+    β = ½, γ = 1 scheme's damping ratio ζ = ωΔt/4 (7e-5 at Δt = 1e-5 s: a 1.1e-4 loss, which
+    the test resolves); momentum is conserved and the ledger closes with the bolt's elastic and
+    algorithmic terms."""
+    k, v0, rho = 1e6, 0.1, 2500.0
+    mu = rho * 1.0 / 2.0
+    omega = math.sqrt(k / mu)
+    t_end = 0.5 * math.pi / omega
+    sc = rockdem.Scene(
+        scene=rockdem.SceneInfo(name="pair", gravity=(0.0, 0.0)),
+        materials=[rockdem.Material(name="rock", density=rho, young=5e9, poisson=0.25)],
+        joints=[
+            rockdem.Joint(name="j", law="coulomb", params=dict(kn=1e10, ks=1e10, friction=30.0))
+        ],
+        blocks=[
+            rockdem.Block(name="a", material="rock", vertices=[[0, 0], [1, 0], [1, 1], [0, 1]]),
+            rockdem.Block(
+                name="b",
+                material="rock",
+                vertices=[[3, 0], [4, 0], [4, 1], [3, 1]],
+                velocity=(v0, 0.0),
+            ),
+        ],
+        solver=rockdem.Solver(method="dda", duration=t_end, k01=1.0, dt=1e-5),
+        output=rockdem.Output(interval=t_end / 4, figure=False, contacts=False, checkpoint="none"),
+        bolts=[rockdem.Bolt(name="B", a=(0.5, 0.5), b=(3.5, 0.5), blocks=("a", "b"), stiffness=k)],
     )
-    sc.bolts = [
-        rockdem.Bolt(name="B2", a=(1.0, 1.5), b=(1.0, 0.5), blocks=("top", "slab"), stiffness=1e8)
-    ]
-    with pytest.raises(SceneError, match=r"\[\[bolt\]\] 'B2'.*both moving"):
-        DdaSolver(build_model(sc))
+    solver = DdaSolver(build_model(sc))
+    assert solver.n_coupled == 1
+    assert solver.advance(t_end) == 0
+    n = solver.bolt_forces()["B"]["axial_force"]
+    expected = k * v0 / omega * math.exp(-0.25 * omega * 1e-5 * 0.5 * math.pi)
+    assert math.isclose(n, expected, rel_tol=1e-5), (n, expected, k * v0 / omega)
+    p = rho * (solver.vmid[0, 0] + solver.vmid[1, 0])
+    assert math.isclose(p, rho * v0, rel_tol=1e-9)
+    e = solver.energy()
+    assert abs(e["relative_residual"]) < 1e-8, e
+    assert e["bolt_algorithmic_dissipated"] > 0.0
 
 
 def test_v2_bolt_row_by_dda_strength_reduction():

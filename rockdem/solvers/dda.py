@@ -133,6 +133,7 @@ class DdaSolver:
         self.scratch = np.zeros((4 * b.n_pieces + 1, 4), np.int64)
         self.pairs = np.zeros((8 * b.n_pieces + 16, 2), np.int64)
         cap = 6 * b.n_pieces + 16
+        self.n_coupled = U.coupled_bolts(model, self.settings)
         self.buf = ContactBuffer.empty(cap)
         self.new = ContactBuffer.empty(cap)
         self._alloc_contact_work(cap)
@@ -204,17 +205,18 @@ class DdaSolver:
         if nbolt:
             self.bolt_state[:, W.BT_N] = self.bolt_par[:, 7]  # the pretension T0
         self.bolt_elastic0 = bolts.initial_elastic() if nbolt else 0.0
-        self.bk = np.zeros((nbolt, 36))
-        self.bf = np.zeros((nbolt, 6))
-        self.bu = np.full(nbolt, -1, np.int64)
+        self.bg = np.zeros((nbolt, W.N_BG))
+        self.bu = np.full((nbolt, 2), -1, np.int64)
 
     def _alloc_contact_work(self, cap: int) -> None:
         self.cw = np.zeros((cap, C.N_CW))
-        self.cs = np.zeros((cap, C.N_CS), np.int64)
-        self.kx = np.zeros((cap, 36))
-        self.xact = np.zeros(cap, np.int64)
+        # Element rows: the contacts', then one per bolt joining two unknown blocks.
+        rows = cap + self.n_coupled
+        self.cs = np.zeros((rows, C.N_CS), np.int64)
+        self.kx = np.zeros((rows, 36))
+        self.xact = np.zeros(rows, np.int64)
         splu = self.model.scene.solver.linear_solver == "splu"
-        n_coo = 36 * max(self.nu, 1) + 72 * cap if splu else 1
+        n_coo = 36 * max(self.nu, 1) + 72 * rows if splu else 1
         self.coo_r = np.zeros(n_coo, np.int64)
         self.coo_c = np.zeros(n_coo, np.int64)
         self.coo_v = np.zeros(n_coo)
@@ -369,7 +371,7 @@ class DdaSolver:
                 self.pl_block, self.pl_body, self.pl_force,
                 self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
                 self.wload, self.bolt_blocks, self.bolt_par, self.bolt_state,
-                self.bk, self.bf, self.bu,
+                self.bg, self.bu,
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf

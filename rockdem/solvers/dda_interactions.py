@@ -31,10 +31,11 @@ Bolts (``[[bolt]]``, :mod:`rockdem.physics.bolts`)
     DEM's return mapping (δp takes any excess over N_y, N_y |Δδp| is dissipated). So an elastic
     bolt that reaches yield within a step overshoots for that one step, and a yielded bolt that
     unloads does so one step late. Ledger: bolt elastic energy N²/(2 k_a) + ½ k_s |s|² from the
-    moved anchors, plastic work, and the implicit scheme's ½ Δᵀ K Δ (algorithmic). Only bolts
-    with at most one end in an unknown block are supported (the other end in a fixed block):
-    a bolt between two unknown blocks would couple them outside the contact structure of the
-    linear solvers, and the setup refuses it.
+    moved anchors, plastic work, and the implicit scheme's ½ Δᵀ K Δ (algorithmic). A bolt
+    between two unknown blocks also couples them: K_ab = −T_aᵀ K T_b is written as an extra
+    element row after the contact rows (``coupling_rows``), which the linear solvers read like
+    a contact's off-diagonal block. A driven end is refused by the setup (its motion's work
+    through the bolt would not be booked).
 """
 
 from __future__ import annotations
@@ -205,9 +206,15 @@ def _bolt_geometry(bs, bolt_blocks, par, i):
     return xa, ya, xb, yb, dx, dy, ell, ux - along * par[i, BP_E0X], uy - along * par[i, BP_E0Y]
 
 
+# Columns of the per-step bolt terms ``bg`` (n_bolts, N_BG): anchor offsets from their
+# centroids, the spring's 2 × 2 stiffness (xx, xy, yy) and the start-of-step force on B.
+G_XA, G_YA, G_XB, G_YB, G_KXX, G_KXY, G_KYY, G_FBX, G_FBY = range(9)
+N_BG = 9
+
+
 @njit(cache=True)
-def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bk, bf, bu):
-    """Stiffness and load of every bolt on its unknown end, at the start of the step.
+def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bg, bu):
+    """The bolts' linearised terms at the start of the step.
 
     Parameters
     ----------
@@ -215,11 +222,12 @@ def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bk, bf, bu):
         Blocks a, b and parameters (rockdem.physics.bolts, per metre of thickness).
     bolt_state : (n_bolts, N_BOLT) float64
         Committed plastic elongation δp (m), axial force N (N/m), shear force, plastic work.
-    bk : (n_bolts, 36) out ; bf : (n_bolts, 6) out ; bu : (n_bolts,) int64 out
-        Tᵀ K T and Tᵀ f0 on the unknown end, and that end's unknown index (−1: none).
+    bg : (n_bolts, N_BG) out
+        Anchor offsets (m), K = k_a e eᵀ + k_s (I − e0 e0ᵀ) (N/m per m; k_a = 0 at yield) and
+        the force on B, f_B = −N0 e − k_s s0 (N/m); A gets −f_B.
+    bu : (n_bolts, 2) int64 out
+        Unknown index of ends a and b (−1: fixed).
     """
-    row = np.empty(6)
-    row2 = np.empty(6)
     for i in range(bolt_blocks.shape[0]):
         xa, ya, xb, yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
         ex = dx / ell
@@ -229,59 +237,98 @@ def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bk, bf, bu):
         ka = par[i, BP_KA]
         if abs(n0) >= par[i, BP_YIELD] * (1.0 - 1e-12):
             ka = 0.0  # at yield: constant force ±N_y over this step
-        # Force on B: −N e − k_s s; on A the opposite.
-        fbx = -n0 * ex - ks * sx
-        fby = -n0 * ey - ks * sy
-        ua = uidx[bolt_blocks[i, 0]]
-        ub = uidx[bolt_blocks[i, 1]]
-        if ub >= 0:
-            u = ub
-            X, Y, fx, fy = xb, yb, fbx, fby
-        elif ua >= 0:
-            u = ua
-            X, Y, fx, fy = xa, ya, -fbx, -fby
-        else:
-            bu[i] = -1
-            continue
-        bu[i] = u
-        B.t_row(X, Y, fx, fy, bf[i])
-        # K = k_a e eᵀ + k_s (I − e0 e0ᵀ), projected: Tᵀ K T = Σ over the 2 × 2 entries.
         e0x = par[i, BP_E0X]
         e0y = par[i, BP_E0Y]
-        kxx = ka * ex * ex + ks * (1.0 - e0x * e0x)
-        kxy = ka * ex * ey - ks * e0x * e0y
-        kyy = ka * ey * ey + ks * (1.0 - e0y * e0y)
-        B.t_row(X, Y, 1.0, 0.0, row)
-        B.t_row(X, Y, 0.0, 1.0, row2)
-        for p in range(6):
-            for q in range(6):
-                bk[i, 6 * p + q] = (
-                    kxx * row[p] * row[q]
-                    + kxy * (row[p] * row2[q] + row2[p] * row[q])
-                    + kyy * row2[p] * row2[q]
-                )
+        bg[i, G_XA] = xa
+        bg[i, G_YA] = ya
+        bg[i, G_XB] = xb
+        bg[i, G_YB] = yb
+        bg[i, G_KXX] = ka * ex * ex + ks * (1.0 - e0x * e0x)
+        bg[i, G_KXY] = ka * ex * ey - ks * e0x * e0y
+        bg[i, G_KYY] = ka * ey * ey + ks * (1.0 - e0y * e0y)
+        bg[i, G_FBX] = -n0 * ex - ks * sx
+        bg[i, G_FBY] = -n0 * ey - ks * sy
+        bu[i, 0] = uidx[bolt_blocks[i, 0]]
+        bu[i, 1] = uidx[bolt_blocks[i, 1]]
 
 
 @njit(cache=True)
-def add_terms(wload, has_water, bk, bf, bu, kb, fb):
-    """kb += bolt stiffnesses, fb += water loads and bolt loads (the step's block terms)."""
+def _spring_block(bg, i, X1, Y1, X2, Y2, sign, t4, out):
+    """out (36,) += sign × T(X1, Y1)ᵀ K T(X2, Y2) of bolt i's 2 × 2 stiffness K (t4 (4, 6)
+    scratch)."""
+    kxx = bg[i, G_KXX]
+    kxy = bg[i, G_KXY]
+    kyy = bg[i, G_KYY]
+    row = t4[0]
+    row2 = t4[1]
+    cx = t4[2]
+    cy = t4[3]
+    B.t_row(X1, Y1, 1.0, 0.0, row)
+    B.t_row(X1, Y1, 0.0, 1.0, row2)
+    B.t_row(X2, Y2, 1.0, 0.0, cx)
+    B.t_row(X2, Y2, 0.0, 1.0, cy)
+    for p in range(6):
+        for q in range(6):
+            out[6 * p + q] += sign * (
+                kxx * row[p] * cx[q]
+                + kxy * (row[p] * cy[q] + row2[p] * cx[q])
+                + kyy * row2[p] * cy[q]
+            )
+
+
+@njit(cache=True)
+def add_terms(wload, has_water, bg, bu, kb, fb):
+    """kb += the bolts' T_aᵀ K T_a, T_bᵀ K T_b; fb += water loads and the bolts' Tᵀ f."""
     if has_water:
         for u in range(wload.shape[0]):
             for i in range(6):
                 fb[u, i] += wload[u, i]
+    t4 = np.empty((4, 6))
+    row = np.empty(6)
     for i in range(bu.shape[0]):
-        u = bu[i]
-        if u < 0:
-            continue
-        for k in range(36):
-            kb[u, k] += bk[i, k]
-        for k in range(6):
-            fb[u, k] += bf[i, k]
+        ua = bu[i, 0]
+        ub = bu[i, 1]
+        if ua >= 0:
+            xa, ya = bg[i, G_XA], bg[i, G_YA]
+            _spring_block(bg, i, xa, ya, xa, ya, 1.0, t4, kb[ua])
+            B.t_row(xa, ya, -bg[i, G_FBX], -bg[i, G_FBY], row)
+            for k in range(6):
+                fb[ua, k] += row[k]
+        if ub >= 0:
+            xb, yb = bg[i, G_XB], bg[i, G_YB]
+            _spring_block(bg, i, xb, yb, xb, yb, 1.0, t4, kb[ub])
+            B.t_row(xb, yb, bg[i, G_FBX], bg[i, G_FBY], row)
+            for k in range(6):
+                fb[ub, k] += row[k]
 
 
 @njit(cache=True)
-def step_work(wload, has_water, bk, bu, dsol):
-    """(water work Σ Fwᵀ D, bolt algorithmic dissipation Σ ½ Dᵀ K D) of the accepted step."""
+def coupling_rows(nc, bg, bu, cs, kx, xact, cs_ua, cs_ub):
+    """Write the off-diagonal K_ab = −T_aᵀ K T_b of every bolt between two unknown blocks as
+    element rows nc, nc + 1, … after the contacts (the linear solvers read rows < nc + n the
+    same way as contact rows); return n."""
+    t4 = np.empty((4, 6))
+    n = 0
+    for i in range(bu.shape[0]):
+        ua = bu[i, 0]
+        ub = bu[i, 1]
+        if ua < 0 or ub < 0:
+            continue
+        r = nc + n
+        cs[r, cs_ua] = ua
+        cs[r, cs_ub] = ub
+        for k in range(36):
+            kx[r, k] = 0.0
+        _spring_block(bg, i, bg[i, G_XA], bg[i, G_YA], bg[i, G_XB], bg[i, G_YB], -1.0, t4, kx[r])
+        xact[r] = 1
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def step_work(wload, has_water, bg, bu, dsol):
+    """(water work Σ Fwᵀ D, bolt algorithmic dissipation Σ ½ Δᵀ K Δ, Δ = T_b D_b − T_a D_a) of
+    the accepted step."""
     work = 0.0
     if has_water:
         for u in range(wload.shape[0]):
@@ -289,12 +336,19 @@ def step_work(wload, has_water, bk, bu, dsol):
                 work += wload[u, i] * dsol[u, i]
     algo = 0.0
     for i in range(bu.shape[0]):
-        u = bu[i]
-        if u < 0:
-            continue
-        for p in range(6):
-            for q in range(6):
-                algo += 0.5 * dsol[u, p] * bk[i, 6 * p + q] * dsol[u, q]
+        dx = 0.0
+        dy = 0.0
+        if bu[i, 1] >= 0:
+            du, dv = B.point_displacement(dsol[bu[i, 1]], bg[i, G_XB], bg[i, G_YB])
+            dx += du
+            dy += dv
+        if bu[i, 0] >= 0:
+            du, dv = B.point_displacement(dsol[bu[i, 0]], bg[i, G_XA], bg[i, G_YA])
+            dx -= du
+            dy -= dv
+        algo += 0.5 * (
+            bg[i, G_KXX] * dx * dx + 2.0 * bg[i, G_KXY] * dx * dy + bg[i, G_KYY] * dy * dy
+        )
     return work, algo
 
 
@@ -338,6 +392,7 @@ __all__ = [
     "BT_W",
     "N_BOLT",
     "add_terms",
+    "coupling_rows",
     "bolt_commit",
     "bolt_terms",
     "step_work",

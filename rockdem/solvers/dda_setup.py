@@ -130,34 +130,30 @@ def resolve(model) -> dict:
 
 
 def _check_bolts(model, unknown, src) -> None:
-    """DDA bolts need at most one end in an unknown block and no end in a driven block.
-
-    A bolt between two unknown blocks would add an off-diagonal 6 × 6 term outside the contact
-    structure the linear solvers are built from; a driven end would move without its work being
-    booked. Both are refused with the bolt named.
-    """
+    """DDA bolts may not end in a driven block (its motion's work through the bolt would not be
+    booked): refused with the bolt named."""
     bolts = model.bolts
     if bolts is None:
         return
     b = model.blocks
     for i, name in enumerate(bolts.names):
-        ia, ib = (int(k) for k in bolts.blocks[i])
-        where = f"{src}[[bolt]] '{name}'"
-        if unknown[ia] and unknown[ib]:
-            raise SceneError(
-                f"the bolt joins blocks '{b.names[ia]}' and '{b.names[ib]}', both moving: "
-                'method = "dda" supports bolts from a moving block to a fixed block only '
-                '(with fixed_blocks = "rigid"); use method = "dem" for bolts between '
-                "moving blocks",
-                where,
-            )
-        for k in (ia, ib):
+        for k in (int(j) for j in bolts.blocks[i]):
             if b.kind[k] == DRIVEN:
                 raise SceneError(
                     f"the bolt ends in block '{b.names[k]}', which is driven by a [[motion]]: "
-                    'method = "dda" supports bolts to fixed blocks only; use method = "dem"',
-                    where,
+                    'method = "dda" supports bolts between free and fixed blocks only; use '
+                    'method = "dem"',
+                    f"{src}[[bolt]] '{name}'",
                 )
+
+
+def coupled_bolts(model, settings) -> int:
+    """Number of bolts joining two unknown blocks (one off-diagonal element row each)."""
+    bolts = model.bolts
+    if bolts is None:
+        return 0
+    unknown = settings["unknown"]
+    return int(np.sum(unknown[bolts.blocks[:, 0]] & unknown[bolts.blocks[:, 1]]))
 
 
 def block_arrays(model, settings):

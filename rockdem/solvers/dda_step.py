@@ -382,8 +382,7 @@ def run_chunk(
     bolt_blocks,
     bolt_par,
     bolt_state,
-    bk,
-    bf,
+    bg,
     bu,
 ):
     """Advance until ``t_target`` (s) is reached exactly, or an event; see the module doc.
@@ -501,7 +500,7 @@ def run_chunk(
                     bs, ublk, w_on, outline_offsets, outline_body, w_xs, w_zs, cfg[C_GAMMA_W], wload
                 )
             if bolt_blocks.shape[0] > 0:
-                W.bolt_terms(bs, uidx, bolt_blocks, bolt_par, bolt_state, bk, bf, bu)
+                W.bolt_terms(bs, uidx, bolt_blocks, bolt_par, bolt_state, bg, bu)
             isim[I_CUTS_STEP] = 0
             isim[I_PHASE] = PH_SETUP
             continue
@@ -538,7 +537,7 @@ def run_chunk(
                 fb,
                 mw,
             )
-            W.add_terms(wload, cfg[C_WATER] != 0.0, bk, bf, bu, kb, fb)
+            W.add_terms(wload, cfg[C_WATER] != 0.0, bg, bu, kb, fb)
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
             C.contact_attempt(nc, cw, cs, dknown, cint, chist, scale * scale)
             for u in range(nu):
@@ -558,11 +557,13 @@ def run_chunk(
             C.assemble_contacts(
                 nc, cw, cs, cint, cgeo, chist, joint_params, cfg[C_SHEAR_RATIO], kd, rhs, kx, xact
             )
+            # Bolts between two unknown blocks: their off-diagonal blocks as extra element rows.
+            nce = nc + W.coupling_rows(nc, bg, bu, cs, kx, xact, C.CS_UA, C.CS_UB)
             solver = cfg[C_SOLVER]
             ok = True
             st = -1
             if solver == SOLVER_SPLU:
-                n = L.to_coo(nu, kd, nc, cs, kx, xact, coo_r, coo_c, coo_v)
+                n = L.to_coo(nu, kd, nce, cs, kx, xact, coo_r, coo_c, coo_v)
                 if n < 0:
                     isim[I_NEEDED] = -n
                     return COO_OVERFLOW, swapped
@@ -572,14 +573,14 @@ def run_chunk(
                 return NEED_SOLVE, swapped
             if solver == SOLVER_DIRECT:
                 st = L.direct_solve(
-                    nu, kd, rhs, order_pos, nc, cs, kx, xact, first, off, prof, work, dsol
+                    nu, kd, rhs, order_pos, nce, cs, kx, xact, first, off, prof, work, dsol
                 )
                 if st == -2:
                     isim[I_NEEDED] = int(work[0])
                     return PROFILE_OVERFLOW, swapped
                 ok = st == -1
             else:
-                nb_csr = L.build_bcsr(nu, kd, nc, cs, kx, xact, bcsr_ptr, bcsr_col, bcsr_val)
+                nb_csr = L.build_bcsr(nu, kd, nce, cs, kx, xact, bcsr_ptr, bcsr_col, bcsr_val)
                 if nb_csr < 0:
                     isim[I_NEEDED] = -nb_csr
                     return BCSR_OVERFLOW, swapped
@@ -738,7 +739,7 @@ def run_chunk(
             pl_body,
             pl_force,
         )
-        work_w, algo_bolt = W.step_work(wload, cfg[C_WATER] != 0.0, bk, bu, dsol)
+        work_w, algo_bolt = W.step_work(wload, cfg[C_WATER] != 0.0, bg, bu, dsol)
         B.update_blocks(bs, bc, ublk, dsol, dt, cfg[C_K01], cfg[C_EXACT] != 0.0, mw, tmp)
         acc[A_WATER_WORK] += work_w
         acc[A_BOLT_ALGO] += algo_bolt
