@@ -1265,11 +1265,10 @@ def _validate_rbsm_tables(scene: Scene, materials: set) -> None:
                     where,
                 )
     method = scene.solver.method
-    if scene.bonds and method not in ("rbsm", "dem"):
+    if scene.bonds and method not in ("rbsm", "dem", "dda"):
         raise SceneError(
-            f"[[bond]] tables are used by [solver] method = 'rbsm' (static) and 'dem' "
-            f"(dynamic) only; method {method!r} cannot carry bonds (DDA has no bonded "
-            "pairs yet, see docs/rbsm.md); remove the bonds or use method = 'rbsm' or 'dem'",
+            f"[[bond]] tables are used by [solver] method = 'rbsm' (static), 'dem' and 'dda' "
+            f"only; method {method!r} cannot carry bonds (see docs/rbsm.md)",
             f"[[bond]] '{scene.bonds[0].name}'",
         )
     if scene.loads and method != "rbsm":

@@ -405,13 +405,12 @@ def test_scene_tables_are_strict(table, change, message):
         rockdem.scene_from_dict(data, source="x.toml")
 
 
-def test_bonds_need_rbsm_or_dem_and_an_elastic_material():
+def test_bonds_are_accepted_by_every_solver_and_need_an_elastic_material():
     scene = C.uniaxial_scene("quad", 0.5)
     scene.solver = rockdem.Solver(method="dem", duration=1.0)
     scene.validate()  # dynamic RBSM
     scene.solver = rockdem.Solver(method="dda", duration=1.0)
-    with pytest.raises(SceneError, match=r"\[\[bond\]\] 'rock'.*method 'dda' cannot carry bonds"):
-        scene.validate()
+    scene.validate()  # bonded pairs in DDA (tests/test_dda_bonds.py)
     scene = C.uniaxial_scene("quad", 0.5)
     scene.bonds.append(Bond(name="steel", between=["steel", "steel"]))
     with pytest.raises(SceneError, match="both lack 'young'"):

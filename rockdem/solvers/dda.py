@@ -63,6 +63,7 @@ _FIXED_ARRAYS = (
     "dprev",
     "order_pos",
     "bolt_state",
+    "bond_state",
 )
 #: Wall-clock length of one compiled chunk when advance() must watch a deadline (s).
 _WALL_CHUNK_S = 0.2
@@ -133,7 +134,7 @@ class DdaSolver:
         self.scratch = np.zeros((4 * b.n_pieces + 1, 4), np.int64)
         self.pairs = np.zeros((8 * b.n_pieces + 16, 2), np.int64)
         cap = 6 * b.n_pieces + 16
-        self.n_coupled = U.coupled_bolts(model, self.settings)
+        self.n_coupled = U.coupled_rows(model, self.settings)
         self.buf = ContactBuffer.empty(cap)
         self.new = ContactBuffer.empty(cap)
         self._alloc_contact_work(cap)
@@ -205,8 +206,35 @@ class DdaSolver:
         if nbolt:
             self.bolt_state[:, W.BT_N] = self.bolt_par[:, 7]  # the pretension T0
         self.bolt_elastic0 = bolts.initial_elastic() if nbolt else 0.0
-        self.bg = np.zeros((nbolt, W.N_BG))
-        self.bu = np.full((nbolt, 2), -1, np.int64)
+        # --- bonds: one spring row per Gauss point after the bolts' rows ----------------------
+        bonds = self.model.bonds
+        npt = 0 if bonds is None else bonds.n_points
+        if npt:
+            pa = bonds.point_arrays(b.centroid)
+            self.bd = {k: np.ascontiguousarray(v) for k, v in pa.items()}
+            keys = pa["a"] * b.n_blocks + pa["b"]
+            self.pair_key, self.pt_pair = np.unique(keys, return_inverse=True)
+            self.pt_pair = self.pt_pair.astype(np.int64)
+        else:
+            z2 = np.zeros((0, 2))
+            zi = np.zeros(0, np.int64)
+            self.bd = {
+                "a": zi, "b": zi.copy(), "ra": z2, "rb": z2.copy(), "normal": z2.copy(),
+                "w": np.zeros(0), "kn": np.zeros(0), "ks": np.zeros(0),
+                "strength": np.zeros((0, 5)),
+            }  # fmt: skip
+            self.pair_key = np.zeros(0, np.int64)
+            self.pt_pair = np.zeros(0, np.int64)
+        self.pair_count = np.zeros(len(self.pair_key), np.int64)
+        self.bond_state = np.zeros((npt, W.N_BOND))
+        self.bond_state[:, W.BD_TBREAK] = np.nan
+        self.bg = np.zeros((nbolt + npt, W.N_BG))
+        self.bu = np.full((nbolt + npt, 2), -1, np.int64)
+        self.sdrv = np.full((nbolt + npt, 2), -1, np.int64)
+        if npt:
+            for end, key in ((0, "a"), (1, "b")):
+                blk = self.bd[key]
+                self.sdrv[nbolt:, end] = np.where(b.kind[blk] == DRIVEN, blk, -1)
 
     def _alloc_contact_work(self, cap: int) -> None:
         self.cw = np.zeros((cap, C.N_CW))
@@ -347,6 +375,7 @@ class DdaSolver:
     def _advance(self, t_target, pause_step, pause_wall) -> int:
         b = self.model.blocks
         mo = self.model.motion
+        bd = self.bd
         while True:
             limit = -1 if pause_step is None else pause_step
             if pause_wall is not None:
@@ -371,7 +400,9 @@ class DdaSolver:
                 self.pl_block, self.pl_body, self.pl_force,
                 self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
                 self.wload, self.bolt_blocks, self.bolt_par, self.bolt_state,
-                self.bg, self.bu,
+                self.bg, self.bu, self.sdrv,
+                bd["a"], bd["b"], bd["ra"], bd["rb"], bd["normal"], bd["w"], bd["kn"], bd["ks"],
+                bd["strength"], self.bond_state, self.pair_key, self.pt_pair, self.pair_count,
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
@@ -688,7 +719,47 @@ class DdaSolver:
             terms["bolt_algorithmic_dissipated"] = float(a[S.A_BOLT_ALGO])
             terms["initial_bolt_elastic"] = self.bolt_elastic0
             extra += el + float(a[S.A_BOLT_PLASTIC] + a[S.A_BOLT_ALGO]) - self.bolt_elastic0
+        if len(self.bond_state):
+            terms["bond_elastic"] = float(a[S.A_BOND_ELASTIC])
+            terms["bond_fracture_dissipated"] = float(a[S.A_BOND_FRACTURE])
+            terms["bond_algorithmic_dissipated"] = float(a[S.A_BOND_ALGO])
+            extra += float(a[S.A_BOND_ELASTIC] + a[S.A_BOND_FRACTURE] + a[S.A_BOND_ALGO])
         return extra
+
+    def bond_stresses(self) -> dict:
+        """Per bond Gauss point: normal stress ``sn`` (Pa, compression positive), shear stress
+        ``tau`` (Pa) of the intact points (0 once broken), ``state`` (0 intact, 1 broken in
+        tension, 2 in shear) and ``t_break`` (s, NaN while intact)."""
+        bd, bs = self.bd, self.bs
+        if not len(self.bond_state):
+            z = np.zeros(0)
+            return {"sn": z, "tau": z.copy(), "state": z.astype(np.int64), "t_break": z.copy()}
+
+        def moved(blk, r):
+            f = bs[blk, B.BS_F11 : B.BS_F22 + 1].reshape(-1, 2, 2)
+            return bs[blk, B.BS_UX : B.BS_UY + 1] + np.einsum("kij,kj->ki", f, r) - r
+
+        d = moved(bd["b"], bd["rb"]) - moved(bd["a"], bd["ra"])
+        n = bd["normal"]
+        dn = np.sum(d * n, axis=1)
+        ds = -d[:, 0] * n[:, 1] + d[:, 1] * n[:, 0]
+        intact = self.bond_state[:, W.BD_STATE] == W.BOND_INTACT
+        return {
+            "sn": np.where(intact, -bd["kn"] * dn, 0.0),
+            "tau": np.where(intact, bd["ks"] * ds, 0.0),
+            "state": self.bond_state[:, W.BD_STATE].astype(np.int64),
+            "t_break": self.bond_state[:, W.BD_TBREAK].copy(),
+        }
+
+    def bond_ledger(self) -> dict:
+        """Bond counts of the summary: points, broken points (in tension, in shear)."""
+        st = self.bond_state[:, W.BD_STATE]
+        return {
+            "bond_points": int(len(st)),
+            "broken_points": int(np.sum(st != W.BOND_INTACT)),
+            "broken_points_tension": int(np.sum(st == W.BOND_TENSION)),
+            "broken_points_shear": int(np.sum(st == W.BOND_SHEAR)),
+        }
 
     def bolt_forces(self) -> dict:
         """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
@@ -809,6 +880,8 @@ class DdaSolver:
         }
         if self.model.bolts is not None:
             out["bolts"] = self.bolt_forces()
+        if len(self.bond_state):
+            out.update(self.bond_ledger())
         self._runtime_warnings(out)
         return out
 

@@ -45,6 +45,7 @@ import math
 import numpy as np
 from numba import njit
 
+from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.physics.bolts import (
     BP_A0X,
     BP_A0Y,
@@ -326,30 +327,14 @@ def coupling_rows(nc, bg, bu, cs, kx, xact, cs_ua, cs_ub):
 
 
 @njit(cache=True)
-def step_work(wload, has_water, bg, bu, dsol):
-    """(water work Σ Fwᵀ D, bolt algorithmic dissipation Σ ½ Δᵀ K Δ, Δ = T_b D_b − T_a D_a) of
-    the accepted step."""
+def step_work(wload, has_water, dsol):
+    """Water work Σ Fwᵀ D of the accepted step (J/m)."""
     work = 0.0
     if has_water:
         for u in range(wload.shape[0]):
             for i in range(6):
                 work += wload[u, i] * dsol[u, i]
-    algo = 0.0
-    for i in range(bu.shape[0]):
-        dx = 0.0
-        dy = 0.0
-        if bu[i, 1] >= 0:
-            du, dv = B.point_displacement(dsol[bu[i, 1]], bg[i, G_XB], bg[i, G_YB])
-            dx += du
-            dy += dv
-        if bu[i, 0] >= 0:
-            du, dv = B.point_displacement(dsol[bu[i, 0]], bg[i, G_XA], bg[i, G_YA])
-            dx -= du
-            dy -= dv
-        algo += 0.5 * (
-            bg[i, G_KXX] * dx * dx + 2.0 * bg[i, G_KXY] * dx * dy + bg[i, G_KYY] * dy * dy
-        )
-    return work, algo
+    return work
 
 
 @njit(cache=True)
@@ -385,6 +370,204 @@ def bolt_commit(bs, bolt_blocks, par, bolt_state):
     return elastic, plastic
 
 
+# --------------------------------------------------------------------------- bonds
+# Columns of the per-point bond state ``bond_state`` (n_points, N_BOND).
+BD_STATE, BD_TBREAK = range(2)
+N_BOND = 2
+#: Point states: intact, broken in tension, broken in shear.
+BOND_INTACT, BOND_TENSION, BOND_SHEAR = 0, 1, 2
+
+
+@njit(cache=True)
+def drop_bonded_contacts(nc, cint, cgeo, chist, cflag, pair_key, pt_pair, bond_state, nb, count):
+    """Remove (compact away) the contacts of block pairs with an intact bond point; return the
+    new count. ``pair_key`` (n_pairs,) sorted keys a·nb + b (a < b) of the bonded pairs,
+    ``pt_pair`` (n_points,) each point's pair, ``count`` (n_pairs,) int64 scratch."""
+    if pair_key.shape[0] == 0:
+        return nc
+    for k in range(count.shape[0]):
+        count[k] = 0
+    for p in range(pt_pair.shape[0]):
+        if bond_state[p, BD_STATE] == BOND_INTACT:
+            count[pt_pair[p]] += 1
+    keep = 0
+    for c in range(nc):
+        a = cint[c, CI_BLOCK_A]
+        b = cint[c, CI_BLOCK_B]
+        if a > b:
+            a, b = b, a
+        key = a * nb + b
+        j = np.searchsorted(pair_key, key)
+        if j < pair_key.shape[0] and pair_key[j] == key and count[j] > 0:
+            continue
+        if keep != c:
+            cint[keep, :] = cint[c, :]
+            cgeo[keep, :] = cgeo[c, :]
+            chist[keep, :] = chist[c, :]
+            cflag[keep, :] = cflag[c, :]
+        keep += 1
+    return keep
+
+
+@njit(cache=True)
+def _bond_delta(bs, pa, pb, ra, rb, p):
+    """(Xa, Ya, Xb, Yb, δx, δy): current anchor offsets and δ = x_b(P) − x_a(P) of point p."""
+    a = pa[p]
+    b = pb[p]
+    xa = bs[a, B.BS_F11] * ra[p, 0] + bs[a, B.BS_F12] * ra[p, 1]
+    ya = bs[a, B.BS_F21] * ra[p, 0] + bs[a, B.BS_F22] * ra[p, 1]
+    xb = bs[b, B.BS_F11] * rb[p, 0] + bs[b, B.BS_F12] * rb[p, 1]
+    yb = bs[b, B.BS_F21] * rb[p, 0] + bs[b, B.BS_F22] * rb[p, 1]
+    # Centroid displacements (BS_UX, BS_UY) keep the digits of the small relative motion.
+    dx = (bs[b, B.BS_UX] + xb - rb[p, 0]) - (bs[a, B.BS_UX] + xa - ra[p, 0])
+    dy = (bs[b, B.BS_UY] + yb - rb[p, 1]) - (bs[a, B.BS_UY] + ya - ra[p, 1])
+    return xa, ya, xb, yb, dx, dy
+
+
+@njit(cache=True)
+def bond_terms(bs, uidx, pa, pb, ra, rb, normal, w, kn, ks, bond_state, off, bg, bu):
+    """Spring rows off, off + 1, … of ``bg``/``bu`` for the bond points (start of the step).
+
+    Per intact point: K = w (kn n nᵀ + ks t tᵀ) (t = n turned +90°; N/m per m) and the force on
+    cell b, f_B = −w (kn δn n + ks δs t), δ = x_b(P) − x_a(P) of the two cells' material points
+    that were at the Gauss point P (δn = δ·n opening, δs = δ·t slip). A broken point gets no
+    row (bu = −1, K = 0).
+    """
+    for p in range(pa.shape[0]):
+        r = off + p
+        if bond_state[p, BD_STATE] != BOND_INTACT:
+            for k in range(N_BG):
+                bg[r, k] = 0.0
+            bu[r, 0] = -1
+            bu[r, 1] = -1
+            continue
+        xa, ya, xb, yb, dx, dy = _bond_delta(bs, pa, pb, ra, rb, p)
+        nx = normal[p, 0]
+        ny = normal[p, 1]
+        tx = -ny
+        ty = nx
+        dn = dx * nx + dy * ny
+        dsl = dx * tx + dy * ty
+        kw = w[p] * kn[p]
+        sw = w[p] * ks[p]
+        bg[r, G_XA] = xa
+        bg[r, G_YA] = ya
+        bg[r, G_XB] = xb
+        bg[r, G_YB] = yb
+        bg[r, G_KXX] = kw * nx * nx + sw * tx * tx
+        bg[r, G_KXY] = kw * nx * ny + sw * tx * ty
+        bg[r, G_KYY] = kw * ny * ny + sw * ty * ty
+        bg[r, G_FBX] = -(kw * dn * nx + sw * dsl * tx)
+        bg[r, G_FBY] = -(kw * dn * ny + sw * dsl * ty)
+        bu[r, 0] = uidx[pa[p]]
+        bu[r, 1] = uidx[pb[p]]
+
+
+@njit(cache=True)
+def driven_loads(bg, bu, sdrv, dknown, fb):
+    """Spring rows with a driven end: its known step displacement Δ_d enters the other end's
+    right-hand side, fb[u] += Tᵀ K (±T_d Δ_d) (``sdrv`` (n_rows, 2): driven block of each
+    end, −1 if not driven)."""
+    for i in range(bu.shape[0]):
+        for end in range(2):
+            d = sdrv[i, end]
+            u = bu[i, 1 - end]
+            if d < 0 or u < 0:
+                continue
+            xd = bg[i, G_XB] if end == 1 else bg[i, G_XA]
+            yd = bg[i, G_YB] if end == 1 else bg[i, G_YA]
+            xo = bg[i, G_XA] if end == 1 else bg[i, G_XB]
+            yo = bg[i, G_YA] if end == 1 else bg[i, G_YB]
+            ddx, ddy = B.point_displacement(dknown[d], xd, yd)
+            # Force on the other end from the driven end's motion: K (Δ_d) toward it.
+            fx = bg[i, G_KXX] * ddx + bg[i, G_KXY] * ddy
+            fy = bg[i, G_KXY] * ddx + bg[i, G_KYY] * ddy
+            fb[u, 0] += fx
+            fb[u, 1] += fy
+            fb[u, 2] += -yo * fx + xo * fy
+            fb[u, 3] += xo * fx
+            fb[u, 4] += yo * fy
+            fb[u, 5] += 0.5 * (yo * fx + xo * fy)
+
+
+@njit(cache=True)
+def spring_step_work(bg, bu, sdrv, dsol, dknown):
+    """(algorithmic ½ Δᵀ K Δ, work of the driven ends) of the spring rows over the accepted
+    step; Δ = Δ_B − Δ_A the relative displacement of the two anchors (fixed ends: 0, driven
+    ends: their known motion). The driven end d does work −f_d1 · Δ_d with f_d1 the spring's
+    end-of-step force on it (f_B1 = f_B0 − K Δ, f_A1 = −f_B1)."""
+    algo = 0.0
+    work = 0.0
+    for i in range(bu.shape[0]):
+        dax = 0.0
+        day = 0.0
+        dbx = 0.0
+        dby = 0.0
+        if bu[i, 0] >= 0:
+            dax, day = B.point_displacement(dsol[bu[i, 0]], bg[i, G_XA], bg[i, G_YA])
+        elif sdrv[i, 0] >= 0:
+            dax, day = B.point_displacement(dknown[sdrv[i, 0]], bg[i, G_XA], bg[i, G_YA])
+        if bu[i, 1] >= 0:
+            dbx, dby = B.point_displacement(dsol[bu[i, 1]], bg[i, G_XB], bg[i, G_YB])
+        elif sdrv[i, 1] >= 0:
+            dbx, dby = B.point_displacement(dknown[sdrv[i, 1]], bg[i, G_XB], bg[i, G_YB])
+        dx = dbx - dax
+        dy = dby - day
+        kdx = bg[i, G_KXX] * dx + bg[i, G_KXY] * dy
+        kdy = bg[i, G_KXY] * dx + bg[i, G_KYY] * dy
+        algo += 0.5 * (dx * kdx + dy * kdy)
+        fbx = bg[i, G_FBX] - kdx
+        fby = bg[i, G_FBY] - kdy
+        if sdrv[i, 1] >= 0:
+            work -= fbx * dbx + fby * dby
+        if sdrv[i, 0] >= 0:
+            work += fbx * dax + fby * day
+    return algo, work
+
+
+@njit(cache=True)
+def bond_commit(bs, pa, pb, ra, rb, normal, w, kn, ks, strength, bond_state, t1):
+    """Stresses of the intact points from the moved cells, strength check, breaking.
+
+    Stresses (Pa, compression positive, as rockdem.solvers.rbsm_bonds): σn = −kn δn,
+    τ = ks δs. A point breaks in tension when −σn > ft, else in shear when
+    |τ| > c + σn tan φ (σn > 0 only); all points past their strength at the end of the step
+    break together (no redo: a one-step lag), and their spring energy is dissipated.
+    ``strength`` (n_points, 5): ft, c, tan φ, tan φ_r, c_r.
+
+    Returns
+    -------
+    (elastic energy of the intact points, energy released by this step's breaks, new breaks)
+    """
+    elastic = 0.0
+    released = 0.0
+    n_new = 0
+    for p in range(pa.shape[0]):
+        if bond_state[p, BD_STATE] != BOND_INTACT:
+            continue
+        _xa, _ya, _xb, _yb, dx, dy = _bond_delta(bs, pa, pb, ra, rb, p)
+        nx = normal[p, 0]
+        ny = normal[p, 1]
+        dn = dx * nx + dy * ny
+        dsl = -dx * ny + dy * nx
+        e = 0.5 * w[p] * (kn[p] * dn * dn + ks[p] * dsl * dsl)
+        sn = -kn[p] * dn
+        tau = ks[p] * dsl
+        mode = BOND_INTACT
+        if -sn > strength[p, 0]:
+            mode = BOND_TENSION
+        elif abs(tau) > strength[p, 1] + max(sn, 0.0) * strength[p, 2]:
+            mode = BOND_SHEAR
+        if mode != BOND_INTACT:
+            bond_state[p, BD_STATE] = mode
+            bond_state[p, BD_TBREAK] = t1
+            released += e
+            n_new += 1
+        else:
+            elastic += e
+    return elastic, released, n_new
+
+
 __all__ = [
     "BT_DP",
     "BT_N",
@@ -392,7 +575,12 @@ __all__ = [
     "BT_W",
     "N_BOLT",
     "add_terms",
+    "bond_commit",
+    "bond_terms",
     "coupling_rows",
+    "driven_loads",
+    "drop_bonded_contacts",
+    "spring_step_work",
     "bolt_commit",
     "bolt_terms",
     "step_work",

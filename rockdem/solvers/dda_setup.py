@@ -58,6 +58,9 @@ KE_FACTOR = 10.0
 KE_FLOOR_SPEED = 1e-9
 #: Largest skyline (direct solver) in bytes before the run stops and suggests "cg".
 MAX_PROFILE_BYTES = 2e9
+#: Factor on the strain stiffness of bonded cells: the assembly's compliance is the bonds' to
+#: about 1/BONDED_CELL_STIFFENING (docs/rbsm.md, "what each solver does with bonds").
+BONDED_CELL_STIFFENING = 1e3
 
 
 def where_of(model) -> str:
@@ -147,13 +150,19 @@ def _check_bolts(model, unknown, src) -> None:
                 )
 
 
-def coupled_bolts(model, settings) -> int:
-    """Number of bolts joining two unknown blocks (one off-diagonal element row each)."""
-    bolts = model.bolts
-    if bolts is None:
-        return 0
+def coupled_rows(model, settings) -> int:
+    """Off-diagonal element rows the springs need: bolts and bond points joining two unknown
+    blocks (one row each, after the contact rows)."""
     unknown = settings["unknown"]
-    return int(np.sum(unknown[bolts.blocks[:, 0]] & unknown[bolts.blocks[:, 1]]))
+    n = 0
+    bolts = model.bolts
+    if bolts is not None:
+        n += int(np.sum(unknown[bolts.blocks[:, 0]] & unknown[bolts.blocks[:, 1]]))
+    bonds = model.bonds
+    if bonds is not None and bonds.n_points:
+        blk = bonds.block[bonds.pt_bond]
+        n += int(np.sum(unknown[blk[:, 0]] & unknown[blk[:, 1]]))
+    return n
 
 
 def block_arrays(model, settings):
@@ -180,6 +189,13 @@ def block_arrays(model, settings):
     for k in np.nonzero(unknown)[0]:
         m = mats[model.material_names[b.material[k]]]
         bc[k, B.BC_D11 : B.BC_D33 + 1] = B.elastic_moduli(m.young, m.poisson, s.plane)
+    if model.bonds is not None and model.bonds.n_points:
+        # Bonded cells are near-rigid, as RBSM cells: the Kawai springs carry the elasticity
+        # (cells of modulus E in series with the springs would halve the assembly's modulus).
+        cells = np.zeros(nb, bool)
+        cells[model.bonds.block.ravel()] = True
+        cells &= unknown
+        bc[cells, B.BC_D11 : B.BC_D33 + 1] *= BONDED_CELL_STIFFENING
     ublk = np.nonzero(unknown)[0].astype(np.int64)
     uidx = np.full(nb, -1, np.int64)
     uidx[ublk] = np.arange(len(ublk))

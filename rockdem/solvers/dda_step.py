@@ -142,8 +142,12 @@ N_ISIM = 29
     A_BOLT_ELASTIC,
     A_BOLT_PLASTIC,
     A_BOLT_ALGO,
-) = range(20)
-N_ACC = 20
+    A_BOND_ELASTIC,
+    A_BOND_FRACTURE,
+    A_BOND_ALGO,
+    A_BOND_BROKEN,
+) = range(24)
+N_ACC = 24
 # float64 settings `cfg`.
 (
     C_GX,
@@ -384,6 +388,20 @@ def run_chunk(
     bolt_state,
     bg,
     bu,
+    sdrv,
+    bd_a,
+    bd_b,
+    bd_ra,
+    bd_rb,
+    bd_n,
+    bd_w,
+    bd_kn,
+    bd_ks,
+    bd_strength,
+    bond_state,
+    pair_key,
+    pt_pair,
+    pair_count,
 ):
     """Advance until ``t_target`` (s) is reached exactly, or an event; see the module doc.
 
@@ -456,6 +474,12 @@ def run_chunk(
             cflag, nflag = nflag, cflag
             swapped ^= 1
             nc = ncn
+            if bd_a.shape[0] > 0:
+                # Contacts of pairs with an intact bond point are skipped (the bond carries them).
+                nc = W.drop_bonded_contacts(
+                    nc, cint, cgeo, chist, cflag, pair_key, pt_pair, bond_state, bs.shape[0],
+                    pair_count,
+                )  # fmt: skip
             isim[I_NCONT] = nc
             if nc > isim[I_MAXCONT]:
                 isim[I_MAXCONT] = nc
@@ -501,6 +525,11 @@ def run_chunk(
                 )
             if bolt_blocks.shape[0] > 0:
                 W.bolt_terms(bs, uidx, bolt_blocks, bolt_par, bolt_state, bg, bu)
+            if bd_a.shape[0] > 0:
+                W.bond_terms(
+                    bs, uidx, bd_a, bd_b, bd_ra, bd_rb, bd_n, bd_w, bd_kn, bd_ks, bond_state,
+                    bolt_blocks.shape[0], bg, bu,
+                )  # fmt: skip
             isim[I_CUTS_STEP] = 0
             isim[I_PHASE] = PH_SETUP
             continue
@@ -538,6 +567,8 @@ def run_chunk(
                 mw,
             )
             W.add_terms(wload, cfg[C_WATER] != 0.0, bg, bu, kb, fb)
+            if bd_a.shape[0] > 0:
+                W.driven_loads(bg, bu, sdrv, dknown, fb)
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
             C.contact_attempt(nc, cw, cs, dknown, cint, chist, scale * scale)
             for u in range(nu):
@@ -739,7 +770,10 @@ def run_chunk(
             pl_body,
             pl_force,
         )
-        work_w, algo_bolt = W.step_work(wload, cfg[C_WATER] != 0.0, bg, bu, dsol)
+        work_w = W.step_work(wload, cfg[C_WATER] != 0.0, dsol)
+        nbolt = bolt_blocks.shape[0]
+        algo_bolt, _w = W.spring_step_work(bg[:nbolt], bu[:nbolt], sdrv[:nbolt], dsol, dknown)
+        algo_bond, work_drv = W.spring_step_work(bg[nbolt:], bu[nbolt:], sdrv[nbolt:], dsol, dknown)
         B.update_blocks(bs, bc, ublk, dsol, dt, cfg[C_K01], cfg[C_EXACT] != 0.0, mw, tmp)
         acc[A_WATER_WORK] += work_w
         acc[A_BOLT_ALGO] += algo_bolt
@@ -755,6 +789,15 @@ def run_chunk(
         unbal = tmp[4]
         t1 = sim[S_TIME] + dt
         B.move_driven(drv_block, drv_kind, drv_off, drv_tab, drv_cum, drv_x, t1, dknown, bs)
+        if bd_a.shape[0] > 0:
+            el, released, n_new = W.bond_commit(
+                bs, bd_a, bd_b, bd_ra, bd_rb, bd_n, bd_w, bd_kn, bd_ks, bd_strength, bond_state, t1
+            )
+            acc[A_BOND_ELASTIC] = el
+            acc[A_BOND_FRACTURE] += released
+            acc[A_BOND_BROKEN] += n_new
+            acc[A_BOND_ALGO] += algo_bond
+            acc[A_BOUNDARY] += work_drv
         C.commit_contacts(nc, cw, cs, cint, cgeo, chist, cflag, size, cfg[C_SHEAR_RATIO], tmp)
         acc[A_SPRING] = tmp[0]
         acc[A_FRICTION] += tmp[1]
