@@ -1,7 +1,7 @@
 """Bonded pairs (RBSM [[mesh]] + [[bond]]) in DDA (rockdem.solvers.dda_interactions).
 
 Each bond Gauss point is a pair of locked springs (Kawai kn, ks × the point's length share)
-between the two cells' material points; the cells are near-rigid (strain stiffness × 1e3) so
+between the two cells' material points; the cells are near-rigid (strain stiffness × 300) so
 the springs carry the elasticity as in Kawai's RBSM; contacts of pairs with an intact point are
 skipped. Checks against the static RBSM solver and hand values: the modulus of a uniaxially
 loaded bonded column, its settlement under gravity (no double counting), a hanging column that
@@ -28,6 +28,7 @@ from rockdem.model import build_model  # noqa: E402
 from rockdem.scene import Bond, Mesh  # noqa: E402
 from rockdem.solvers import rbsm_kernels as RK  # noqa: E402
 from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.solvers.dda_setup import BONDED_CELL_STIFFENING  # noqa: E402
 from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
 
 JOINT = rockdem.Joint(name="j", law="coulomb", params={"kn": 1e9, "ks": 1e9, "friction": 30.0})
@@ -55,7 +56,7 @@ def _static_stress(model, u):
 def test_uniaxial_modulus_matches_the_static_rbsm_solver():
     """1 × 2 column of 0.5 m quad cells (ν = 0, plane stress: E_n = E) pressed by its platen by
     d = 1e-4 m: the stress on the platen face over the strain d/H gives the same modulus as the
-    static RBSM solver (1 %; the near-rigid cells add 1e-3 of compliance)."""
+    static RBSM solver (1 %; the near-rigid cells add 1/300 of compliance)."""
     scene = C.uniaxial_scene("quad", 0.5, W=1.0, H=2.0, nu=0.0, d=1e-4)
     static = RbsmSolver(build_model(scene))
     assert static.advance(1.0) == 0
@@ -78,8 +79,8 @@ def test_uniaxial_modulus_matches_the_static_rbsm_solver():
 
 def test_settlement_under_gravity_equals_the_static_rbsm_solver():
     """1 × 4 column of 1 m cells on a fixed base under gravity (contacts of bonded pairs
-    skipped): the top cell settles as in the static RBSM solver (1e-3); counting the contacts
-    as well would roughly halve it."""
+    skipped): the top cell settles as in the static RBSM solver, plus the near-rigid cells'
+    1/300 of compliance (1e-3); counting the contacts as well would roughly halve it."""
     scene = C.uniaxial_scene("quad", 1.0, W=1.0, H=4.0, nu=0.0, d=0.0)
     scene.blocks = scene.blocks[:1]
     scene.scene = rockdem.SceneInfo(name="column", gravity=[0.0, -G])
@@ -92,7 +93,9 @@ def test_settlement_under_gravity_equals_the_static_rbsm_solver():
     u_static = static.u[top, 1]
     u_dda = solver.pos[top, 1] - solver.pos0[top, 1]
     assert u_static < 0.0
-    assert u_dda == pytest.approx(u_static, rel=1e-3), (u_dda, u_static)
+    # The near-rigid cells add 1/BONDED_CELL_STIFFENING of the springs' compliance (ν = 0).
+    expected = u_static * (1.0 + 1.0 / BONDED_CELL_STIFFENING)
+    assert u_dda == pytest.approx(expected, rel=1e-3), (u_dda, u_static, expected)
 
 
 def hanging_scene(ft):
@@ -167,3 +170,48 @@ def test_checkpoint_restore_is_bit_identical_across_a_break():
     assert abs(e["relative_residual"]) < 1e-6, e
     # Falling freely after the break: ½ g t² from the break time, within the first-step lag.
     assert math.isfinite(e["bond_elastic"])
+
+
+def _bridge(tensile, cohesion, duration):
+    """cases/rock_bridge_slope.toml by DDA (dynamic); the free block gets E = 10 GPa, ν = 0.25
+    (DDA blocks deform; the case gives it no elastic constants)."""
+    sc = rockdem.load_scene(ROOT / "cases" / "rock_bridge_slope.toml")
+    for bond in sc.bonds:
+        if bond.name == "bridge-rock":
+            bond.tensile_strength = tensile
+            bond.cohesion = cohesion
+    for m in sc.materials:
+        if m.young is None:
+            m.young, m.poisson = 1e10, 0.25
+    sc.solver = rockdem.Solver(method="dda", duration=duration, k01=1.0)
+    sc.validate()
+    model = build_model(sc)
+    s = DdaSolver(model)
+    assert s.advance(duration) == 0
+    k = model.blocks.index("block")
+    return s, s.pos[k, :2] - s.pos0[k]
+
+
+def test_rock_bridge_cracks_in_tension_and_the_block_slides():
+    """As tests/test_rbsm_dem.py by DEM: ft × 0.4 m = 8 kN/m < the 14.8 kN/m pull, the bridge
+    cracks, first in tension, and the block slides down the 35° joint at
+    a = g (sin 35° − cos 35° tan 30°) (5 %: debris of the bridge pushes it)."""
+    s, d = _bridge(2e4, 1e5, 1.0)
+    led = s.bond_ledger()
+    st = s.bond_stresses()
+    first = int(np.nanargmin(st["t_break"]))
+    # First crack in tension, at the end of the first step (Δt = 0.01 s; breaks are found at the
+    # end of a step).
+    assert st["state"][first] == 1 and st["t_break"][first] <= 0.01 + 1e-12
+    assert led["broken_points_tension"] > led["broken_points_shear"]
+    a = G * (math.sin(math.radians(35)) - math.cos(math.radians(35)) * math.tan(math.radians(30)))
+    assert math.hypot(*d) == pytest.approx(0.5 * a, rel=0.05)
+    assert math.degrees(math.atan2(d[1], d[0])) == pytest.approx(-35.0, abs=0.5)
+    assert abs(s.energy()["relative_residual"]) < 1e-3
+
+
+def test_rock_bridge_holds_when_strong():
+    s, d = _bridge(2e6, 1e7, 0.3)
+    assert s.bond_ledger()["broken_points"] == 0
+    assert math.hypot(*d) < 1e-4
+    assert abs(s.energy()["relative_residual"]) < 1e-6

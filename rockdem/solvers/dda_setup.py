@@ -59,8 +59,10 @@ KE_FLOOR_SPEED = 1e-9
 #: Largest skyline (direct solver) in bytes before the run stops and suggests "cg".
 MAX_PROFILE_BYTES = 2e9
 #: Factor on the strain stiffness of bonded cells: the assembly's compliance is the bonds' to
-#: about 1/BONDED_CELL_STIFFENING (docs/rbsm.md, "what each solver does with bonds").
-BONDED_CELL_STIFFENING = 1e3
+#: about 1/BONDED_CELL_STIFFENING (docs/rbsm.md, "what each solver does with bonds"). Measured
+#: on the rock-bridge case: 10 … 300 run through the cracking; 1e3 blows up once the debris
+#: cells (near-rigid, stiff undamped strain modes) hit the penalty contacts.
+BONDED_CELL_STIFFENING = 300.0
 
 
 def where_of(model) -> str:
