@@ -278,14 +278,14 @@ def _spring_block(bg, i, X1, Y1, X2, Y2, sign, t4, out):
 
 
 @njit(cache=True)
-def add_terms(wload, has_water, bg, bu, kb, fb):
-    """kb += the bolts' T_aᵀ K T_a, T_bᵀ K T_b; fb += water loads and the bolts' Tᵀ f."""
+def add_terms(wload, has_water, bg, bu, t4, kb, fb):
+    """kb += the springs' T_aᵀ K T_a, T_bᵀ K T_b; fb += water loads and the springs' Tᵀ f
+    (``t4`` (4, 6) scratch)."""
     if has_water:
         for u in range(wload.shape[0]):
             for i in range(6):
                 fb[u, i] += wload[u, i]
-    t4 = np.empty((4, 6))
-    row = np.empty(6)
+    row = t4[0]
     for i in range(bu.shape[0]):
         ua = bu[i, 0]
         ub = bu[i, 1]
@@ -304,11 +304,10 @@ def add_terms(wload, has_water, bg, bu, kb, fb):
 
 
 @njit(cache=True)
-def coupling_rows(nc, bg, bu, cs, kx, xact, cs_ua, cs_ub):
+def coupling_rows(nc, bg, bu, t4, cs, kx, xact, cs_ua, cs_ub):
     """Write the off-diagonal K_ab = −T_aᵀ K T_b of every bolt between two unknown blocks as
     element rows nc, nc + 1, … after the contacts (the linear solvers read rows < nc + n the
-    same way as contact rows); return n."""
-    t4 = np.empty((4, 6))
+    same way as contact rows); return n. ``t4`` (4, 6) scratch."""
     n = 0
     for i in range(bu.shape[0]):
         ua = bu[i, 0]

@@ -419,6 +419,7 @@ def run_chunk(
     swapped = 0
     nu = ublk.shape[0]
     tmp = np.zeros(8)
+    t4 = np.zeros((4, 6))  # scratch of the spring terms (dda_interactions)
     while True:
         phase = isim[I_PHASE]
         nc = isim[I_NCONT]
@@ -566,7 +567,7 @@ def run_chunk(
                 fb,
                 mw,
             )
-            W.add_terms(wload, cfg[C_WATER] != 0.0, bg, bu, kb, fb)
+            W.add_terms(wload, cfg[C_WATER] != 0.0, bg, bu, t4, kb, fb)
             if bd_a.shape[0] > 0:
                 W.driven_loads(bg, bu, sdrv, dknown, fb)
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
@@ -589,7 +590,7 @@ def run_chunk(
                 nc, cw, cs, cint, cgeo, chist, joint_params, cfg[C_SHEAR_RATIO], kd, rhs, kx, xact
             )
             # Bolts between two unknown blocks: their off-diagonal blocks as extra element rows.
-            nce = nc + W.coupling_rows(nc, bg, bu, cs, kx, xact, C.CS_UA, C.CS_UB)
+            nce = nc + W.coupling_rows(nc, bg, bu, t4, cs, kx, xact, C.CS_UA, C.CS_UB)
             solver = cfg[C_SOLVER]
             ok = True
             st = -1
