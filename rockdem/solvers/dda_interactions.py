@@ -36,6 +36,17 @@ Bolts (``[[bolt]]``, :mod:`rockdem.physics.bolts`)
     element row after the contact rows (``coupling_rows``), which the linear solvers read like
     a contact's off-diagonal block. A driven end is refused by the setup (its motion's work
     through the bolt would not be booked).
+
+Bonds (``[[mesh]]`` + ``[[bond]]``, :mod:`rockdem.solvers.rbsm_bonds`)
+    Every intact Gauss point is a spring row of the same kind after the bolts' rows:
+    K = w (kn n nᵀ + ks t tᵀ) between the two cells' material points at the point (Kawai
+    stiffness × the point's length share w, reference normal n), force from the relative
+    displacement δ = x_b(P) − x_a(P) (zero for any common rigid motion). A driven end's known
+    step displacement enters the other end's right-hand side and its work is boundary work.
+    Contacts of pairs with an intact point are compacted out of the step's contact list
+    (``drop_bonded_contacts``). Strength is checked after each accepted step (``bond_commit``);
+    points past it break then, without redoing the step (one-step lag), and their spring
+    energy is dissipated. The bonded cells are made near-rigid by the setup (dda_setup).
 """
 
 from __future__ import annotations
