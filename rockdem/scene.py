@@ -1207,10 +1207,10 @@ def _validate_slope_loads(scene: Scene) -> None:
         )
     method = scene.solver.method
     for present, table in ((scene.water is not None, "[water]"), (bool(scene.bolts), "[[bolt]]")):
-        if present and method != "dem":
+        if present and method not in ("dem", "dda"):
             raise SceneError(
-                f"{table} is applied by the explicit DEM solver only (method = 'dem'); the "
-                f"'{method}' solver cannot apply these configuration-dependent loads yet",
+                f"{table} is applied by the DEM and DDA solvers only (method = 'dem' or 'dda'); "
+                f"the '{method}' solver cannot apply these configuration-dependent loads yet",
                 table,
             )
 
@@ -1265,11 +1265,10 @@ def _validate_rbsm_tables(scene: Scene, materials: set) -> None:
                     where,
                 )
     method = scene.solver.method
-    if scene.bonds and method not in ("rbsm", "dem"):
+    if scene.bonds and method not in ("rbsm", "dem", "dda"):
         raise SceneError(
-            f"[[bond]] tables are used by [solver] method = 'rbsm' (static) and 'dem' "
-            f"(dynamic) only; method {method!r} cannot carry bonds (DDA has no bonded "
-            "pairs yet, see docs/rbsm.md); remove the bonds or use method = 'rbsm' or 'dem'",
+            f"[[bond]] tables are used by [solver] method = 'rbsm' (static), 'dem' and 'dda' "
+            f"only; method {method!r} cannot carry bonds (see docs/rbsm.md)",
             f"[[bond]] '{scene.bonds[0].name}'",
         )
     if scene.loads and method != "rbsm":

@@ -39,19 +39,32 @@ from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.model import Model
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
+from rockdem.solvers import dda_interactions as W
 from rockdem.solvers import dda_setup as U
 from rockdem.solvers import dda_step as S
 
 _PAUSED = S.PAUSED
 #: Layout version of :meth:`DdaSolver.checkpoint_state` (bump when its arrays change meaning).
-STATE_VERSION = 1
+STATE_VERSION = 2
 #: Solver arrays of fixed shape that are state (everything the next steps read before writing):
 #: block state (positions, F, velocities, stresses, strains, displacements), the scalars (time,
 #: Δt and its cut/regrowth state, penalty after raises, counters), accumulators (energy
 #: ledger), settings changed during the run (the open–close tolerance scale follows penalty
 #: raises), the Verlet reference and world vertices, the last step's solution (first guess of
 #: the next) and the RCM order of the unknowns (it sets the rounding of the direct solve).
-_FIXED_ARRAYS = ("bs", "sim", "isim", "acc", "cfg", "ref", "core_world", "dprev", "order_pos")
+_FIXED_ARRAYS = (
+    "bs",
+    "sim",
+    "isim",
+    "acc",
+    "cfg",
+    "ref",
+    "core_world",
+    "dprev",
+    "order_pos",
+    "bolt_state",
+    "bond_state",
+)
 #: Wall-clock length of one compiled chunk when advance() must watch a deadline (s).
 _WALL_CHUNK_S = 0.2
 
@@ -121,6 +134,7 @@ class DdaSolver:
         self.scratch = np.zeros((4 * b.n_pieces + 1, 4), np.int64)
         self.pairs = np.zeros((8 * b.n_pieces + 16, 2), np.int64)
         cap = 6 * b.n_pieces + 16
+        self.n_coupled = U.coupled_rows(model, self.settings)
         self.buf = ContactBuffer.empty(cap)
         self.new = ContactBuffer.empty(cap)
         self._alloc_contact_work(cap)
@@ -157,19 +171,80 @@ class DdaSolver:
         self.isim[S.I_REBUILD] = 1
         self.acc = np.zeros(S.N_ACC)
         self.cfg = U.config(model, self.settings, self.det_tol, cell)
+        self._init_interactions()
         self.kinetic0 = self._kinetic()
         self.cfg[S.C_KINETIC0] = self.kinetic0
         self.compute_seconds = 0.0
         self._check_initial_contacts()
 
     # ------------------------------------------------------------------ allocation
+    def _init_interactions(self) -> None:
+        """Water and bolt arrays (rockdem.solvers.dda_interactions); empty when undeclared."""
+        b = self.model.blocks
+        n1 = max(self.nu, 1)
+        water = self.model.water
+        self.w_on = (b.kind[self.ublk] == FREE).astype(np.int8)
+        self.wload = np.zeros((n1, 6))
+        if water is not None:
+            sf = np.asarray(water.surface, float)
+            self.w_xs = np.ascontiguousarray(sf[:, 0])
+            self.w_zs = np.ascontiguousarray(sf[:, 1])
+            self.cfg[S.C_WATER] = 1.0
+            self.cfg[S.C_GAMMA_W] = float(water.unit_weight)
+        else:
+            self.w_xs = np.zeros(1)
+            self.w_zs = np.zeros(1)
+        bolts = self.model.bolts
+        nbolt = 0 if bolts is None else len(bolts.names)
+        if nbolt:
+            self.bolt_blocks = np.ascontiguousarray(bolts.blocks, dtype=np.int64)
+            self.bolt_par = np.ascontiguousarray(bolts.par, dtype=np.float64)
+        else:
+            self.bolt_blocks = np.zeros((0, 2), np.int64)
+            self.bolt_par = np.zeros((0, 15))
+        self.bolt_state = np.zeros((nbolt, W.N_BOLT))
+        if nbolt:
+            self.bolt_state[:, W.BT_N] = self.bolt_par[:, 7]  # the pretension T0
+        self.bolt_elastic0 = bolts.initial_elastic() if nbolt else 0.0
+        # --- bonds: one spring row per Gauss point after the bolts' rows ----------------------
+        bonds = self.model.bonds
+        npt = 0 if bonds is None else bonds.n_points
+        if npt:
+            pa = bonds.point_arrays(b.centroid)
+            self.bd = {k: np.ascontiguousarray(v) for k, v in pa.items()}
+            keys = pa["a"] * b.n_blocks + pa["b"]
+            self.pair_key, self.pt_pair = np.unique(keys, return_inverse=True)
+            self.pt_pair = self.pt_pair.astype(np.int64)
+        else:
+            z2 = np.zeros((0, 2))
+            zi = np.zeros(0, np.int64)
+            self.bd = {
+                "a": zi, "b": zi.copy(), "ra": z2, "rb": z2.copy(), "normal": z2.copy(),
+                "w": np.zeros(0), "kn": np.zeros(0), "ks": np.zeros(0),
+                "strength": np.zeros((0, 5)),
+            }  # fmt: skip
+            self.pair_key = np.zeros(0, np.int64)
+            self.pt_pair = np.zeros(0, np.int64)
+        self.pair_count = np.zeros(len(self.pair_key), np.int64)
+        self.bond_state = np.zeros((npt, W.N_BOND))
+        self.bond_state[:, W.BD_TBREAK] = np.nan
+        self.bg = np.zeros((nbolt + npt, W.N_BG))
+        self.bu = np.full((nbolt + npt, 2), -1, np.int64)
+        self.sdrv = np.full((nbolt + npt, 2), -1, np.int64)
+        if npt:
+            for end, key in ((0, "a"), (1, "b")):
+                blk = self.bd[key]
+                self.sdrv[nbolt:, end] = np.where(b.kind[blk] == DRIVEN, blk, -1)
+
     def _alloc_contact_work(self, cap: int) -> None:
         self.cw = np.zeros((cap, C.N_CW))
-        self.cs = np.zeros((cap, C.N_CS), np.int64)
-        self.kx = np.zeros((cap, 36))
-        self.xact = np.zeros(cap, np.int64)
+        # Element rows: the contacts', then one per bolt joining two unknown blocks.
+        rows = cap + self.n_coupled
+        self.cs = np.zeros((rows, C.N_CS), np.int64)
+        self.kx = np.zeros((rows, 36))
+        self.xact = np.zeros(rows, np.int64)
         splu = self.model.scene.solver.linear_solver == "splu"
-        n_coo = 36 * max(self.nu, 1) + 72 * cap if splu else 1
+        n_coo = 36 * max(self.nu, 1) + 72 * rows if splu else 1
         self.coo_r = np.zeros(n_coo, np.int64)
         self.coo_c = np.zeros(n_coo, np.int64)
         self.coo_v = np.zeros(n_coo)
@@ -300,6 +375,7 @@ class DdaSolver:
     def _advance(self, t_target, pause_step, pause_wall) -> int:
         b = self.model.blocks
         mo = self.model.motion
+        bd = self.bd
         while True:
             limit = -1 if pause_step is None else pause_step
             if pause_wall is not None:
@@ -323,6 +399,11 @@ class DdaSolver:
                 mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative, self.drv_x,
                 self.fp_block, self.fp_body, self.fp_target,
                 self.pl_block, self.pl_body, self.pl_force,
+                self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
+                self.wload, self.bolt_blocks, self.bolt_par, self.bolt_state,
+                self.bg, self.bu, self.sdrv,
+                bd["a"], bd["b"], bd["ra"], bd["rb"], bd["normal"], bd["w"], bd["kn"], bd["ks"],
+                bd["strength"], self.bond_state, self.pair_key, self.pt_pair, self.pair_count,
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
@@ -613,10 +694,88 @@ class DdaSolver:
             - terms["penalty_change_work"]
             - self.kinetic0
         )
+        residual += self._interaction_terms(terms)
         scale = max(abs(v) for v in terms.values()) or 1.0
         terms["residual"] = residual
         terms["relative_residual"] = residual / scale
         return terms
+
+    def _interaction_terms(self, terms: dict) -> float:
+        """Water and bolt terms of the ledger (added to ``terms``); their share of the residual.
+
+        ``water_work`` is the work of the water loads, Σ Fwᵀ D over the steps (an input, like
+        boundary work); ``bolt_elastic`` N²/(2 k_a) + ½ k_s |s|², ``bolt_plastic_dissipated``
+        Σ N_y |Δδp|, ``bolt_algorithmic_dissipated`` the implicit scheme's ½ Dᵀ K D of the bolt
+        springs; ``initial_bolt_elastic`` the pretension's energy Σ T0²/(2 k_a).
+        """
+        a = self.acc
+        extra = 0.0
+        if self.model.water is not None:
+            terms["water_work"] = float(a[S.A_WATER_WORK])
+            extra -= terms["water_work"]
+        if len(self.bolt_state):
+            el = float(a[S.A_BOLT_ELASTIC]) if self.steps else self.bolt_elastic0
+            terms["bolt_elastic"] = el
+            terms["bolt_plastic_dissipated"] = float(a[S.A_BOLT_PLASTIC])
+            terms["bolt_algorithmic_dissipated"] = float(a[S.A_BOLT_ALGO])
+            terms["initial_bolt_elastic"] = self.bolt_elastic0
+            extra += el + float(a[S.A_BOLT_PLASTIC] + a[S.A_BOLT_ALGO]) - self.bolt_elastic0
+        if len(self.bond_state):
+            terms["bond_elastic"] = float(a[S.A_BOND_ELASTIC])
+            terms["bond_fracture_dissipated"] = float(a[S.A_BOND_FRACTURE])
+            terms["bond_algorithmic_dissipated"] = float(a[S.A_BOND_ALGO])
+            extra += float(a[S.A_BOND_ELASTIC] + a[S.A_BOND_FRACTURE] + a[S.A_BOND_ALGO])
+        return extra
+
+    def bond_stresses(self) -> dict:
+        """Per bond Gauss point: normal stress ``sn`` (Pa, compression positive), shear stress
+        ``tau`` (Pa) of the intact points (0 once broken), ``state`` (0 intact, 1 broken in
+        tension, 2 in shear) and ``t_break`` (s, NaN while intact)."""
+        bd, bs = self.bd, self.bs
+        if not len(self.bond_state):
+            z = np.zeros(0)
+            return {"sn": z, "tau": z.copy(), "state": z.astype(np.int64), "t_break": z.copy()}
+
+        def moved(blk, r):
+            f = bs[blk, B.BS_F11 : B.BS_F22 + 1].reshape(-1, 2, 2)
+            return bs[blk, B.BS_UX : B.BS_UY + 1] + np.einsum("kij,kj->ki", f, r) - r
+
+        d = moved(bd["b"], bd["rb"]) - moved(bd["a"], bd["ra"])
+        n = bd["normal"]
+        dn = np.sum(d * n, axis=1)
+        ds = -d[:, 0] * n[:, 1] + d[:, 1] * n[:, 0]
+        intact = self.bond_state[:, W.BD_STATE] == W.BOND_INTACT
+        return {
+            "sn": np.where(intact, -bd["kn"] * dn, 0.0),
+            "tau": np.where(intact, bd["ks"] * ds, 0.0),
+            "state": self.bond_state[:, W.BD_STATE].astype(np.int64),
+            "t_break": self.bond_state[:, W.BD_TBREAK].copy(),
+        }
+
+    def bond_ledger(self) -> dict:
+        """Bond counts of the summary: points, broken points (in tension, in shear)."""
+        st = self.bond_state[:, W.BD_STATE]
+        return {
+            "bond_points": int(len(st)),
+            "broken_points": int(np.sum(st != W.BOND_INTACT)),
+            "broken_points_tension": int(np.sum(st == W.BOND_TENSION)),
+            "broken_points_shear": int(np.sum(st == W.BOND_SHEAR)),
+        }
+
+    def bolt_forces(self) -> dict:
+        """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
+        bolts = self.model.bolts
+        if bolts is None:
+            return {}
+        st = self.bolt_state
+        return {
+            name: {
+                "axial_force": float(st[i, W.BT_N] * bolts.spacing[i]),
+                "shear_force": float(st[i, W.BT_S] * bolts.spacing[i]),
+                "plastic_elongation": float(st[i, W.BT_DP]),
+            }
+            for i, name in enumerate(bolts.names)
+        }
 
     def state_columns(self) -> dict:
         """History columns (one value per block): DEM's six, then :meth:`extra_columns`."""
@@ -720,6 +879,10 @@ class DdaSolver:
             "max_overlap_to_length": float(self.acc[S.A_MAX_OVL_LEN]),
             "unbalanced_ratio": float(self.acc[S.A_RATIO]),
         }
+        if self.model.bolts is not None:
+            out["bolts"] = self.bolt_forces()
+        if len(self.bond_state):
+            out.update(self.bond_ledger())
         self._runtime_warnings(out)
         return out
 

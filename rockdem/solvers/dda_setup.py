@@ -28,7 +28,7 @@ import warnings
 import numpy as np
 
 from rockdem.errors import SceneError
-from rockdem.geometry.blocks import FIXED, FREE
+from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import TAN_PSI
 from rockdem.solvers import dda_blocks as B
@@ -58,6 +58,11 @@ KE_FACTOR = 10.0
 KE_FLOOR_SPEED = 1e-9
 #: Largest skyline (direct solver) in bytes before the run stops and suggests "cg".
 MAX_PROFILE_BYTES = 2e9
+#: Factor on the strain stiffness of bonded cells: the assembly's compliance is the bonds' to
+#: about 1/BONDED_CELL_STIFFENING (docs/rbsm.md, "what each solver does with bonds"). Measured
+#: on the rock-bridge case: 10 … 300 run through the cracking; 1e3 blows up once the debris
+#: cells (near-rigid, stiff undamped strain modes) hit the penalty contacts.
+BONDED_CELL_STIFFENING = 300.0
 
 
 def where_of(model) -> str:
@@ -97,6 +102,7 @@ def resolve(model) -> dict:
             notes.append(
                 f"joint '{model.joint_names[j]}': dilation is not modelled by DDA (ignored)"
             )
+    _check_bolts(model, unknown, src)
     if s.local_damping > 0.0:
         notes.append("[solver] damping (Cundall local damping) is not used by DDA; use k01 < 1")
     if s.penalty <= 1.0:
@@ -126,6 +132,39 @@ def resolve(model) -> dict:
     }
 
 
+def _check_bolts(model, unknown, src) -> None:
+    """DDA bolts may not end in a driven block (its motion's work through the bolt would not be
+    booked): refused with the bolt named."""
+    bolts = model.bolts
+    if bolts is None:
+        return
+    b = model.blocks
+    for i, name in enumerate(bolts.names):
+        for k in (int(j) for j in bolts.blocks[i]):
+            if b.kind[k] == DRIVEN:
+                raise SceneError(
+                    f"the bolt ends in block '{b.names[k]}', which is driven by a [[motion]]: "
+                    'method = "dda" supports bolts between free and fixed blocks only; use '
+                    'method = "dem"',
+                    f"{src}[[bolt]] '{name}'",
+                )
+
+
+def coupled_rows(model, settings) -> int:
+    """Off-diagonal element rows the springs need: bolts and bond points joining two unknown
+    blocks (one row each, after the contact rows)."""
+    unknown = settings["unknown"]
+    n = 0
+    bolts = model.bolts
+    if bolts is not None:
+        n += int(np.sum(unknown[bolts.blocks[:, 0]] & unknown[bolts.blocks[:, 1]]))
+    bonds = model.bonds
+    if bonds is not None and bonds.n_points:
+        blk = bonds.block[bonds.pt_bond]
+        n += int(np.sum(unknown[blk[:, 0]] & unknown[blk[:, 1]]))
+    return n
+
+
 def block_arrays(model, settings):
     """(bs, bc, uidx, ublk) for the model (see :mod:`rockdem.solvers.dda_blocks`)."""
     b = model.blocks
@@ -150,6 +189,13 @@ def block_arrays(model, settings):
     for k in np.nonzero(unknown)[0]:
         m = mats[model.material_names[b.material[k]]]
         bc[k, B.BC_D11 : B.BC_D33 + 1] = B.elastic_moduli(m.young, m.poisson, s.plane)
+    if model.bonds is not None and model.bonds.n_points:
+        # Bonded cells are near-rigid, as RBSM cells: the Kawai springs carry the elasticity
+        # (cells of modulus E in series with the springs would halve the assembly's modulus).
+        cells = np.zeros(nb, bool)
+        cells[model.bonds.block.ravel()] = True
+        cells &= unknown
+        bc[cells, B.BC_D11 : B.BC_D33 + 1] *= BONDED_CELL_STIFFENING
     ublk = np.nonzero(unknown)[0].astype(np.int64)
     uidx = np.full(nb, -1, np.int64)
     uidx[ublk] = np.arange(len(ublk))

@@ -35,6 +35,7 @@ from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
 from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 from rockdem.solvers import dda_blocks as B
 from rockdem.solvers import dda_contacts as C
+from rockdem.solvers import dda_interactions as W
 from rockdem.solvers import dda_linalg as L
 
 # Status codes (OK and EQUILIBRIUM have the DEM solver's values: the runner reads them).
@@ -138,8 +139,16 @@ N_ISIM = 29
     A_FIXED,
     A_MAX_RELEASED,
     A_MAX_WORK,
-) = range(16)
-N_ACC = 16
+    A_WATER_WORK,
+    A_BOLT_ELASTIC,
+    A_BOLT_PLASTIC,
+    A_BOLT_ALGO,
+    A_BOND_ELASTIC,
+    A_BOND_FRACTURE,
+    A_BOND_ALGO,
+    A_BOND_BROKEN,
+) = range(24)
+N_ACC = 24
 # float64 settings `cfg`.
 (
     C_GX,
@@ -168,8 +177,10 @@ N_ACC = 16
     C_KINETIC0,
     C_KE_FACTOR,
     C_KE_FLOOR,
-) = range(26)
-N_CFG = 26
+    C_WATER,
+    C_GAMMA_W,
+) = range(28)
+N_CFG = 28
 
 
 @njit(cache=True)
@@ -368,6 +379,31 @@ def run_chunk(
     pl_block,
     pl_body,
     pl_force,
+    w_on,
+    outline_offsets,
+    outline_body,
+    w_xs,
+    w_zs,
+    wload,
+    bolt_blocks,
+    bolt_par,
+    bolt_state,
+    bg,
+    bu,
+    sdrv,
+    bd_a,
+    bd_b,
+    bd_ra,
+    bd_rb,
+    bd_n,
+    bd_w,
+    bd_kn,
+    bd_ks,
+    bd_strength,
+    bond_state,
+    pair_key,
+    pt_pair,
+    pair_count,
 ):
     """Advance until ``t_target`` (s) is reached exactly, or an event; see the module doc.
 
@@ -385,6 +421,7 @@ def run_chunk(
     swapped = 0
     nu = ublk.shape[0]
     tmp = np.zeros(8)
+    t4 = np.zeros((4, 6))  # scratch of the spring terms (dda_interactions)
     while True:
         phase = isim[I_PHASE]
         nc = isim[I_NCONT]
@@ -445,6 +482,12 @@ def run_chunk(
             cflag, nflag = nflag, cflag
             swapped ^= 1
             nc = ncn
+            if bd_a.shape[0] > 0:
+                # Contacts of pairs with an intact bond point are skipped (the bond carries them).
+                nc = W.drop_bonded_contacts(
+                    nc, cint, cgeo, chist, cflag, pair_key, pt_pair, bond_state, bs.shape[0],
+                    pair_count,
+                )  # fmt: skip
             isim[I_NCONT] = nc
             if nc > isim[I_MAXCONT]:
                 isim[I_MAXCONT] = nc
@@ -483,6 +526,18 @@ def run_chunk(
                 isim[I_BAD] = bad
                 sim[S_BAD_VALUE] = ratio
                 return UNSTABLE_OVERLAP, swapped
+            # Water and bolt terms on the start-of-step geometry (dda_interactions).
+            if cfg[C_WATER] != 0.0:
+                W.water_terms(
+                    bs, ublk, w_on, outline_offsets, outline_body, w_xs, w_zs, cfg[C_GAMMA_W], wload
+                )
+            if bolt_blocks.shape[0] > 0:
+                W.bolt_terms(bs, uidx, bolt_blocks, bolt_par, bolt_state, bg, bu)
+            if bd_a.shape[0] > 0:
+                W.bond_terms(
+                    bs, uidx, bd_a, bd_b, bd_ra, bd_rb, bd_n, bd_w, bd_kn, bd_ks, bond_state,
+                    bolt_blocks.shape[0], bg, bu,
+                )  # fmt: skip
             isim[I_CUTS_STEP] = 0
             isim[I_PHASE] = PH_SETUP
             continue
@@ -519,6 +574,9 @@ def run_chunk(
                 fb,
                 mw,
             )
+            W.add_terms(wload, cfg[C_WATER] != 0.0, bg, bu, t4, kb, fb)
+            if bd_a.shape[0] > 0:
+                W.driven_loads(bg, bu, sdrv, dknown, fb)
             scale = dt_try / sim[S_DT_PREV] if sim[S_DT_PREV] > 0.0 else 1.0
             C.contact_attempt(
                 nc,
@@ -551,11 +609,13 @@ def run_chunk(
             C.assemble_contacts(
                 nc, cw, cs, cint, cgeo, chist, joint_params, cfg[C_SHEAR_RATIO], kd, rhs, kx, xact
             )
+            # Bolts between two unknown blocks: their off-diagonal blocks as extra element rows.
+            nce = nc + W.coupling_rows(nc, bg, bu, t4, cs, kx, xact, C.CS_UA, C.CS_UB)
             solver = cfg[C_SOLVER]
             ok = True
             st = -1
             if solver == SOLVER_SPLU:
-                n = L.to_coo(nu, kd, nc, cs, kx, xact, coo_r, coo_c, coo_v)
+                n = L.to_coo(nu, kd, nce, cs, kx, xact, coo_r, coo_c, coo_v)
                 if n < 0:
                     isim[I_NEEDED] = -n
                     return COO_OVERFLOW, swapped
@@ -565,14 +625,14 @@ def run_chunk(
                 return NEED_SOLVE, swapped
             if solver == SOLVER_DIRECT:
                 st = L.direct_solve(
-                    nu, kd, rhs, order_pos, nc, cs, kx, xact, first, off, prof, work, dsol
+                    nu, kd, rhs, order_pos, nce, cs, kx, xact, first, off, prof, work, dsol
                 )
                 if st == -2:
                     isim[I_NEEDED] = int(work[0])
                     return PROFILE_OVERFLOW, swapped
                 ok = st == -1
             else:
-                nb_csr = L.build_bcsr(nu, kd, nc, cs, kx, xact, bcsr_ptr, bcsr_col, bcsr_val)
+                nb_csr = L.build_bcsr(nu, kd, nce, cs, kx, xact, bcsr_ptr, bcsr_col, bcsr_val)
                 if nb_csr < 0:
                     isim[I_NEEDED] = -nb_csr
                     return BCSR_OVERFLOW, swapped
@@ -733,7 +793,17 @@ def run_chunk(
             pl_body,
             pl_force,
         )
+        work_w = W.step_work(wload, cfg[C_WATER] != 0.0, dsol)
+        nbolt = bolt_blocks.shape[0]
+        algo_bolt, _w = W.spring_step_work(bg[:nbolt], bu[:nbolt], sdrv[:nbolt], dsol, dknown)
+        algo_bond, work_drv = W.spring_step_work(bg[nbolt:], bu[nbolt:], sdrv[nbolt:], dsol, dknown)
         B.update_blocks(bs, bc, ublk, dsol, dt, cfg[C_K01], cfg[C_EXACT] != 0.0, mw, tmp)
+        acc[A_WATER_WORK] += work_w
+        acc[A_BOLT_ALGO] += algo_bolt
+        if bolt_blocks.shape[0] > 0:
+            acc[A_BOLT_ELASTIC], acc[A_BOLT_PLASTIC] = W.bolt_commit(
+                bs, bolt_blocks, bolt_par, bolt_state
+            )
         acc[A_KINETIC] = tmp[0]
         acc[A_DAMPING] += tmp[1]
         acc[A_STRAIN] = tmp[2]
@@ -742,6 +812,15 @@ def run_chunk(
         unbal = tmp[4]
         t1 = sim[S_TIME] + dt
         B.move_driven(drv_block, drv_kind, drv_off, drv_tab, drv_cum, drv_x, t1, dknown, bs)
+        if bd_a.shape[0] > 0:
+            el, released, n_new = W.bond_commit(
+                bs, bd_a, bd_b, bd_ra, bd_rb, bd_n, bd_w, bd_kn, bd_ks, bd_strength, bond_state, t1
+            )
+            acc[A_BOND_ELASTIC] = el
+            acc[A_BOND_FRACTURE] += released
+            acc[A_BOND_BROKEN] += n_new
+            acc[A_BOND_ALGO] += algo_bond
+            acc[A_BOUNDARY] += work_drv
         C.commit_contacts(
             nc,
             cw,
@@ -801,7 +880,7 @@ def run_chunk(
         # once it is committed): this state is the first one past the limit.
         if -potential > acc[A_MAX_RELEASED]:
             acc[A_MAX_RELEASED] = -potential
-        work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK]
+        work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK] + acc[A_WATER_WORK]
         if work_in > acc[A_MAX_WORK]:
             acc[A_MAX_WORK] = work_in
         source = cfg[C_KINETIC0] + acc[A_MAX_RELEASED] + acc[A_MAX_WORK]
