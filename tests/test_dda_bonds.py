@@ -215,3 +215,27 @@ def test_rock_bridge_holds_when_strong():
     assert s.bond_ledger()["broken_points"] == 0
     assert math.hypot(*d) < 1e-4
     assert abs(s.energy()["relative_residual"]) < 1e-6
+
+
+def test_bond_outputs_name_the_broken_roof_bond(tmp_path):
+    """bonds.csv, the bond VTK lines and the history column of a DDA run: the roof bond of the
+    hanging column (ft = 0.99 ρ g H) breaks in tension in the first step (t = 1 s)."""
+    meshio = pytest.importorskip("meshio")
+    scene = _dda(hanging_scene(0.99 * 2500.0 * G * 4.0), 3.0)
+    scene.output = rockdem.Output(interval=1.0, figure=False, checkpoint="none")
+    res = rockdem.run(scene, out=tmp_path, progress=False)
+    assert res.summary["status"] == "completed"
+    rows = (tmp_path / "bonds.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    table = [dict(zip(header, r.split(","), strict=True)) for r in rows[1:]]
+    broken = [r for r in table if r["state"] != "intact"]
+    assert len(broken) == 1 and "roof" in (broken[0]["block_a"], broken[0]["block_b"])
+    assert broken[0]["mode_1"] == broken[0]["mode_2"] == "tension"
+    assert float(broken[0]["break_time_1"]) == pytest.approx(1.0)
+    roof = res.history["roof"]["bonds_broken"]
+    assert roof[-1] == 2.0 and roof[0] == 0.0  # two Gauss points of the roof face
+    frames = sorted((tmp_path / "frames").glob("bonds_*.vtu"))
+    assert frames
+    last = meshio.read(frames[-1])
+    n_broken = np.concatenate([c for c in last.cell_data["broken_points"]])
+    assert int(np.sum(n_broken)) == 2

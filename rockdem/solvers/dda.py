@@ -752,6 +752,37 @@ class DdaSolver:
             "t_break": self.bond_state[:, W.BD_TBREAK].copy(),
         }
 
+    def _bond_output(self):
+        """(stresses per point, BOND_* state per bond, broken points per bond, normal and shear
+        force per bond in N/m) for the bond outputs; the points are the bond table's, two per
+        bond in order."""
+        st = self.bond_stresses()
+        w = self.bd["w"]
+        fn = (st["sn"] * w).reshape(-1, 2).sum(axis=1)
+        fs = (st["tau"] * w).reshape(-1, 2).sum(axis=1)
+        broken = (st["state"] != W.BOND_INTACT).reshape(-1, 2).sum(axis=1)
+        # BOND_INTACT / BOND_PARTLY_BROKEN / BOND_BROKEN are 0 / 1 / 2 broken points.
+        return st, broken.astype(np.int64), broken, fn, fs
+
+    def bond_frame(self):
+        """Bond lines for a VTK frame (None without bonds): the faces moved rigidly with the
+        bond's first cell (the cells are near-rigid), cell data as for DEM."""
+        if not len(self.bond_state):
+            return None
+        from rockdem.solvers.rbsm_dem import bond_frame_data
+
+        _st, states, broken, fn, fs = self._bond_output()
+        return bond_frame_data(self.model, self.pos, states, broken, fn, fs)
+
+    def bond_table(self):
+        """Text of bonds.csv (None without bonds), the columns of the DEM and static solvers."""
+        if not len(self.bond_state):
+            return None
+        from rockdem.solvers.rbsm_dem import bond_table_csv
+
+        st, states, _broken, fn, fs = self._bond_output()
+        return bond_table_csv(self.model, states, st["t_break"], st["state"], fn, fs)
+
     def bond_ledger(self) -> dict:
         """Bond counts of the summary: points, broken points (in tension, in shear)."""
         st = self.bond_state[:, W.BD_STATE]
@@ -787,7 +818,19 @@ class DdaSolver:
             "vy": self.bs[:, B.BS_V + 1].copy(),
             "omega": self.bs[:, B.BS_V + 2].copy(),
             **self.extra_columns(),
+            **self._bond_columns(),
         }
+
+    def _bond_columns(self) -> dict:
+        """Per block: broken bond points on its faces (``bonds_broken``; only with bonds)."""
+        if not len(self.bond_state):
+            return {}
+        broken = self.bond_state[:, W.BD_STATE] != W.BOND_INTACT
+        nb = self.model.blocks.n_blocks
+        count = np.bincount(self.bd["a"][broken], minlength=nb) + np.bincount(
+            self.bd["b"][broken], minlength=nb
+        )
+        return {"bonds_broken": count.astype(np.float64)}
 
     def extra_columns(self) -> dict:
         """DDA's further per-block columns: stresses (Pa, tension positive), accumulated strains
