@@ -438,3 +438,19 @@ def test_importing_output_modules_is_light():
         "assert not heavy, heavy"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=os.path.dirname(__file__) + "/..")
+
+
+def test_resume_folder_drops_temporaries_of_a_killed_write_and_keeps_outputs(tmp_path):
+    """A SIGKILL during an atomic write leaves ``.name.XXXX.tmp`` behind; the folder of a
+    resumed run (keep=True) loses exactly those, never an output."""
+    from rockdem.io.atomic import TMP_SUFFIX, prepare_output_dir
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    outputs = [tmp_path / "history.partial.csv", frames / "blocks_0000.vtu", tmp_path / "x.txt"]
+    leftovers = [frames / f".blocks_0001.vtu.ab12{TMP_SUFFIX}", tmp_path / f".s.json.q{TMP_SUFFIX}"]
+    for p in outputs + leftovers:
+        p.write_text("x")
+    prepare_output_dir(tmp_path, keep=True)
+    assert all(p.exists() for p in outputs)
+    assert not any(p.exists() for p in leftovers)

@@ -242,8 +242,8 @@ def prepare_output_dir(out: str | os.PathLike, keep: bool = False) -> pathlib.Pa
     out : str or os.PathLike
         Output folder; created with its parents if missing.
     keep : bool, default False
-        If True, remove nothing (e.g. to continue a run from a checkpoint); only create the
-        folders.
+        If True (to continue a run from a checkpoint), remove only the ``*.tmp`` leftovers of
+        interrupted writes in `out` and ``out/frames``; keep every output.
 
     Returns
     -------
@@ -279,6 +279,14 @@ def prepare_output_dir(out: str | os.PathLike, keep: bool = False) -> pathlib.Pa
                 d.unlink()
             elif d.is_dir():
                 shutil.rmtree(d)
+
+    else:
+        # A run killed while writing leaves its temporary files behind (a SIGKILL gives the
+        # writer no chance to remove them); they are never outputs, so a resumed run drops them.
+        for folder in (out, out / "frames"):
+            for p in folder.glob("*" + TMP_SUFFIX) if folder.is_dir() else ():
+                if p.is_symlink() or p.is_file():
+                    p.unlink(missing_ok=True)
 
     frames = out / "frames"
     if frames.exists() and not frames.is_dir():

@@ -42,6 +42,7 @@ from rockdem.solvers import dda_contacts as C
 from rockdem.solvers import dda_interactions as W
 from rockdem.solvers import dda_setup as U
 from rockdem.solvers import dda_step as S
+from rockdem.solvers.state_reader import StateReader
 
 _PAUSED = S.PAUSED
 #: Layout version of :meth:`DdaSolver.checkpoint_state` (bump when its arrays change meaning).
@@ -504,21 +505,6 @@ class DdaSolver:
             If the state is of another solver, layout version or model size, or an array has
             the wrong shape or dtype.
         """
-
-        def scalar(key):
-            if key not in state:
-                raise SolverError(f"checkpoint state has no '{key}'")
-            return np.asarray(state[key]).item()
-
-        if scalar("method") != self.method:
-            raise SolverError(
-                f"checkpoint state is of solver '{scalar('method')}', not '{self.method}'"
-            )
-        if scalar("state_version") != STATE_VERSION:
-            raise SolverError(
-                f"checkpoint state layout version {scalar('state_version')} is not "
-                f"{STATE_VERSION} (written by another rockdem version)"
-            )
         b = self.model.blocks
         sizes = {
             "n_blocks": b.n_blocks,
@@ -526,25 +512,9 @@ class DdaSolver:
             "n_vertices": int(b.vertex_offsets[-1]),
             "n_unknowns": int(self.nu),
         }
-        for key, value in sizes.items():
-            if scalar(key) != value:
-                raise SolverError(f"checkpoint state has {key} = {scalar(key)}, model {value}")
-
-        def array(key, shape, dtype):
-            if key not in state:
-                raise SolverError(f"checkpoint state has no '{key}'")
-            a = np.asarray(state[key])
-            if a.dtype != dtype or a.shape != tuple(shape):
-                raise SolverError(
-                    f"checkpoint array '{key}' has shape {a.shape} and dtype {a.dtype}, "
-                    f"expected {tuple(shape)} {np.dtype(dtype)}"
-                )
-            return a
-
-        fixed = {
-            name: array(name, getattr(self, name).shape, getattr(self, name).dtype)
-            for name in _FIXED_ARRAYS
-        }
+        reader = StateReader(state, self.method, STATE_VERSION, sizes)
+        scalar, array = reader.scalar, reader.array
+        fixed = reader.like(self, _FIXED_ARRAYS)
         nc = int(fixed["isim"][S.I_NCONT])
         npairs = int(fixed["isim"][S.I_NPAIRS])
         if int(fixed["isim"][S.I_PHASE]) != S.PH_STEP:

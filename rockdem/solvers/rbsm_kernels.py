@@ -45,6 +45,34 @@ N_PHIST = 4
 _FT, _C, _TAN, _TAN_R, _C_R = range(5)
 
 
+@njit(cache=True, inline="always")
+def _point_kinematics(pos, ia, ib, ra, rb, normal):
+    """Arms, current normal and relative displacement of one bond point.
+
+    The point sits at body-frame offsets ``ra`` (cell ia) and ``rb`` (cell ib) from the cells'
+    centroids, both (2,) m; its normal ``normal`` (2,) is the face's reference normal turned by
+    the cells' mean rotation. Returns (rax, ray, rbx, rby, nx, ny, dn, ds): the world arms (m),
+    the normal, and the normal and shear relative displacement (m) of b's material point from
+    a's, dn = (x_b − x_a)·n, ds = (x_b − x_a)·t with t = (−n_y, n_x).
+    """
+    ca = math.cos(pos[ia, 2])
+    sa = math.sin(pos[ia, 2])
+    cb = math.cos(pos[ib, 2])
+    sb = math.sin(pos[ib, 2])
+    rax = ca * ra[0] - sa * ra[1]
+    ray = sa * ra[0] + ca * ra[1]
+    rbx = cb * rb[0] - sb * rb[1]
+    rby = sb * rb[0] + cb * rb[1]
+    dx = (pos[ib, 0] + rbx) - (pos[ia, 0] + rax)
+    dy = (pos[ib, 1] + rby) - (pos[ia, 1] + ray)
+    tm = 0.5 * (pos[ia, 2] + pos[ib, 2])
+    cm = math.cos(tm)
+    sm = math.sin(tm)
+    nx = cm * normal[0] - sm * normal[1]
+    ny = sm * normal[0] + cm * normal[1]
+    return rax, ray, rbx, rby, nx, ny, dx * nx + dy * ny, -dx * ny + dy * nx
+
+
 @njit(cache=True)
 def assemble_coo(a, b, ra, rb, normal, w, kn, ks, state, sdir, tan_r, eps, rows, cols, vals):
     """Stiffness of every Gauss point in COO form (36 entries per point, 3 DOF per block).
@@ -210,27 +238,7 @@ def bond_forces(
             continue
         ia = a[k]
         ib = b[k]
-        ca = math.cos(pos[ia, 2])
-        sa = math.sin(pos[ia, 2])
-        cb = math.cos(pos[ib, 2])
-        sb = math.sin(pos[ib, 2])
-        rax = ca * ra[k, 0] - sa * ra[k, 1]
-        ray = sa * ra[k, 0] + ca * ra[k, 1]
-        rbx = cb * rb[k, 0] - sb * rb[k, 1]
-        rby = sb * rb[k, 0] + cb * rb[k, 1]
-        xax = pos[ia, 0] + rax
-        xay = pos[ia, 1] + ray
-        xbx = pos[ib, 0] + rbx
-        xby = pos[ib, 1] + rby
-        dx = xbx - xax
-        dy = xby - xay
-        tm = 0.5 * (pos[ia, 2] + pos[ib, 2])
-        cm = math.cos(tm)
-        sm = math.sin(tm)
-        nx = cm * normal[k, 0] - sm * normal[k, 1]
-        ny = sm * normal[k, 0] + cm * normal[k, 1]
-        dn = dx * nx + dy * ny
-        ds = -dx * ny + dy * nx
+        rax, ray, rbx, rby, nx, ny, dn, ds = _point_kinematics(pos, ia, ib, ra[k], rb[k], normal[k])
         knk = kn[k]
         ksk = ks[k]
         ww = w[k]
@@ -302,8 +310,8 @@ def bond_forces(
         elastic += ww * 0.5 * (sn * sn / knk + ts * ts / ksk)
         fx = ww * (sn * nx + ts * ny)
         fy = ww * (sn * ny - ts * nx)
-        px = 0.5 * (xax + xbx)
-        py = 0.5 * (xay + xby)
+        px = 0.5 * ((pos[ia, 0] + rax) + (pos[ib, 0] + rbx))
+        py = 0.5 * ((pos[ia, 1] + ray) + (pos[ib, 1] + rby))
         frc[ib, 0] += fx
         frc[ib, 1] += fy
         frc[ib, 2] += (px - pos[ib, 0]) * fy - (py - pos[ib, 1]) * fx
@@ -493,27 +501,7 @@ def bond_step(bonds, pos, frc, time, step):
             continue
         ia = a[k]
         ib = b[k]
-        ca = math.cos(pos[ia, 2])
-        sa = math.sin(pos[ia, 2])
-        cb = math.cos(pos[ib, 2])
-        sb = math.sin(pos[ib, 2])
-        rax = ca * ra[k, 0] - sa * ra[k, 1]
-        ray = sa * ra[k, 0] + ca * ra[k, 1]
-        rbx = cb * rb[k, 0] - sb * rb[k, 1]
-        rby = sb * rb[k, 0] + cb * rb[k, 1]
-        xax = pos[ia, 0] + rax
-        xay = pos[ia, 1] + ray
-        xbx = pos[ib, 0] + rbx
-        xby = pos[ib, 1] + rby
-        dx = xbx - xax
-        dy = xby - xay
-        tm = 0.5 * (pos[ia, 2] + pos[ib, 2])
-        cm = math.cos(tm)
-        sm = math.sin(tm)
-        nx = cm * normal[k, 0] - sm * normal[k, 1]
-        ny = sm * normal[k, 0] + cm * normal[k, 1]
-        dn = dx * nx + dy * ny
-        ds = -dx * ny + dy * nx
+        rax, ray, rbx, rby, nx, ny, dn, ds = _point_kinematics(pos, ia, ib, ra[k], rb[k], normal[k])
         knk = kn[k]
         ksk = ks[k]
         ww = w[k]
@@ -568,8 +556,8 @@ def bond_step(bonds, pos, frc, time, step):
         elastic += ww * 0.5 * (sn * sn / knk + ts * ts / ksk)
         fx = ww * (sn * nx + ts * ny)
         fy = ww * (sn * ny - ts * nx)
-        px = 0.5 * (xax + xbx)
-        py = 0.5 * (xay + xby)
+        px = 0.5 * ((pos[ia, 0] + rax) + (pos[ib, 0] + rbx))
+        py = 0.5 * ((pos[ia, 1] + ray) + (pos[ib, 1] + rby))
         frc[ib, 0] += fx
         frc[ib, 1] += fy
         frc[ib, 2] += (px - pos[ib, 0]) * fy - (py - pos[ib, 1]) * fx
