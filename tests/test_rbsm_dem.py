@@ -21,6 +21,7 @@ from rockdem.model import build_model
 from rockdem.scene import Bond, Mesh
 from rockdem.solvers import rbsm_kernels as RK
 from rockdem.solvers.dem import DemSolver
+from rockdem.solvers.dem_kernels import EQUILIBRIUM
 from rockdem.solvers.rbsm import RbsmSolver
 from rockdem.solvers.rbsm_dem import DemBonds
 
@@ -126,6 +127,29 @@ def test_bonded_faces_are_not_counted_twice():
     assert u_static[top] < 0.0
     assert u_dem[top] == pytest.approx(u_static[top], rel=1e-3)
     assert s.bonds.ledger(s.steps)["broken_points"] == 0
+
+
+def test_quasi_static_bonded_column_stops_at_equilibrium():
+    """The unbalanced-force ratio of a bonded model counts the bond forces in its mean force
+    (a fully bonded column has no active contact): quasi-static mode stops with status
+    equilibrium, well before the duration, at the static RBSM settlement (within 1e-3)."""
+    scene = C.uniaxial_scene("quad", 1.0, W=1.0, H=4.0, nu=0.0, d=0.0)
+    scene.blocks = scene.blocks[:1]
+    scene.scene = rockdem.SceneInfo(name="column", gravity=[0.0, -9.81])
+    static = RbsmSolver(build_model(scene))
+    assert static.advance(1.0) == 0
+    scene = _dem(
+        scene, 10.0, damping={"kind": "local", "factor": 0.8}, mode="quasi-static",
+        unbalanced_ratio=1e-5,
+    )  # fmt: skip
+    model = build_model(scene)
+    s = DemSolver(model)
+    assert s.advance(10.0) == EQUILIBRIUM
+    assert s.time < 5.0
+    top = int(np.argmax(model.blocks.centroid[:, 1]))
+    u_dem = s.pos[top, 1] - s.pos0[top, 1]
+    assert u_dem == pytest.approx(static.u[top, 1], rel=1e-3)
+    assert s.ledger()["unbalanced_ratio"] < 1e-5
 
 
 def test_restart_from_a_checkpoint_is_bit_identical_with_bonds():

@@ -323,6 +323,10 @@ def contact_forces(
     acc[A_FRICTION] += friction
     if has_bonds:
         bonds[RK.B_HANDOVER][0] = handover
+        # bond_step adds its points' forces: the mean force is the contacts' and bonds' together
+        # (a fully bonded model has no active contact; its ratio would be infinite).
+        bonds[RK.B_HANDOVER][1] = sum_force
+        bonds[RK.B_HANDOVER][2] = n_active
     acc[A_VISCOUS] += viscous
     acc[A_OVL_SIZE_NOW] = max_ovl_size
     if max_ovl_size > acc[A_MAX_OVL_SIZE]:
@@ -719,6 +723,9 @@ def run_chunk(
             isim[I_BAD2] = bonds[RK.B_B][bad]
             diag[D_LIMIT] = -1.0  # marks a bond (not a contact) for the message
             return UNSTABLE_NAN, swapped
+        if bonds[RK.B_A].shape[0] > 0:
+            n_carrying = bonds[RK.B_HANDOVER][2]
+            acc[A_MEAN_FORCE] = bonds[RK.B_HANDOVER][1] / n_carrying if n_carrying > 0 else 0.0
         if isim[I_STEP] == 0:
             acc[A_ELASTIC] = contact_elastic_energy(nc, nint, ngeo, nhist, nflag, joint_law, params)
             acc[A_ELASTIC0] = acc[A_ELASTIC]

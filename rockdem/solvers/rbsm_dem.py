@@ -52,7 +52,7 @@ def no_bonds():
         zi.copy(),
         np.zeros(0, np.int8),
         zi.copy(),
-        np.zeros(1),
+        np.zeros(3),
     )
 
 
@@ -99,7 +99,7 @@ class DemBonds:
             codes,
             active,
             pt_pair,
-            np.zeros(1),
+            np.zeros(3),
         )
 
     # ------------------------------------------------------------------ time step

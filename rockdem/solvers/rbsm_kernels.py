@@ -397,7 +397,9 @@ N_DEM_PHIST = 6
 # dissipated by breaking (cumulative), points broken in tension, in shear (cumulative counts),
 # hand-over energy (cumulative: the spring energy the contacts of a block pair start with when
 # they take the face over — a model switch at a possibly compressed face, a source of the
-# ledger). ``bonds[B_HANDOVER]`` (1,) is the contact loop's scratch: this step's hand-over.
+# ledger). ``bonds[B_HANDOVER]`` (3,) is the step's scratch: [0] this step's hand-over energy
+# (contact loop), [1] Σ |force| and [2] the count of the contacts and bond points carrying force
+# (contact loop, then bond_step): the mean force of the unbalanced-force ratio.
 BA_ELASTIC, BA_FRACTURE, BA_N_TENSION, BA_N_SHEAR, BA_HANDOVER = range(5)
 N_BACC = 5
 
@@ -558,6 +560,9 @@ def bond_step(bonds, pos, frc, time, step):
         fy = ww * (sn * ny - ts * nx)
         px = 0.5 * ((pos[ia, 0] + rax) + (pos[ib, 0] + rbx))
         py = 0.5 * ((pos[ia, 1] + ray) + (pos[ib, 1] + rby))
+        if fx != 0.0 or fy != 0.0:
+            bonds[B_HANDOVER][1] += math.sqrt(fx * fx + fy * fy)
+            bonds[B_HANDOVER][2] += 1.0
         frc[ib, 0] += fx
         frc[ib, 1] += fy
         frc[ib, 2] += (px - pos[ib, 0]) * fy - (py - pos[ib, 1]) * fx
