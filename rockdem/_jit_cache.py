@@ -33,4 +33,30 @@ def configure_jit_cache() -> Path:
     except OSError:
         return Path(numba.config.CACHE_DIR or "")  # unwritable: numba's default behaviour
     numba.config.CACHE_DIR = str(folder)
+    prune_jit_caches(folder)
     return folder
+
+
+#: Cache folders kept besides the current one, and the age (s) below which a folder is never
+#: removed (another process may be using it).
+KEEP_FOLDERS = 8
+MIN_AGE_S = 86400.0
+
+
+def prune_jit_caches(current: Path, keep: int = KEEP_FOLDERS, min_age_s: float = MIN_AGE_S):
+    """Remove old ``numba-<hash>`` folders beside ``current``: every folder but ``current``, the
+    ``keep`` most recently modified ones and those modified in the last ``min_age_s`` seconds.
+    Each source version leaves one folder (~10 MB); without pruning they accumulate. Errors are
+    ignored (a folder in use elsewhere, a read-only cache)."""
+    import shutil
+    import time
+
+    try:
+        others = [p for p in current.parent.glob("numba-*") if p.is_dir() and p != current]
+        others.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+        now = time.time()
+        for p in others[keep:]:
+            if now - p.stat().st_mtime > min_age_s:
+                shutil.rmtree(p, ignore_errors=True)
+    except OSError:
+        pass
