@@ -401,3 +401,27 @@ def test_dda_block_sliding_follows_the_lab_curve():
     # the slab (centroid) and the joint move together up to the slab's elastic strain
     assert np.max(np.abs(u - dda.slab_displacement)) < 1e-3 * u[-1]
     assert abs(dda.energy["relative_residual"]) < 1e-6
+
+
+def test_dda_overlap_indicators_include_joint_law_contacts():
+    """The accuracy ledger's largest overlap covers contacts of a law other than Coulomb: after
+    the shear box settles under σn = 1 MPa (no shear yet), the ledger's max overlap / block size
+    (a maximum over the run) is at least the current deepest closure of the slab's contacts over
+    the smaller block's size, and at most twice it (a load applied to a hardening joint from
+    rest overshoots its static closure by less than a linear spring's factor 2). It was 0: law
+    contacts were left out. Measured: 1.24e-4 against 1.06e-4 now."""
+    from rockdem.model import build_model
+    from rockdem.solvers import make_solver
+
+    scene = lab.dem_scene(
+        "barton-bandis", BB, normal_stress=1e6, shear_displacement=8e-3, method="dda"
+    )
+    solver = make_solver(build_model(scene))
+    assert solver.advance(0.2) == 0
+    c = solver.contacts()
+    closed = c["gap"] < 0.0
+    assert np.any(closed)
+    sizes = np.minimum(solver.size[c["block_a"]], solver.size[c["block_b"]])
+    deepest = float(np.max(-c["gap"][closed] / sizes[closed]))
+    largest = solver.ledger()["max_overlap_to_size"]
+    assert deepest * (1 - 1e-12) <= largest <= 2.0 * deepest

@@ -1004,6 +1004,17 @@ def commit_contacts(
             if cflag[c, CF_STATE] != 0:
                 nclosed += 1
                 fsum += math.sqrt(fn * fn + fs * fs)
+            if gap1 < 0.0 and cflag[c, CF_STATE] != 0:
+                # The overlap indicators of the accuracy ledger cover law contacts too (a soft
+                # joint may interpenetrate far more than a penalty contact).
+                a = cint[c, CI_BLOCK_A]
+                b = cint[c, CI_BLOCK_B]
+                r = -gap1 / min(size[a], size[b])
+                if r > ovl_size:
+                    ovl_size = r
+                r = -gap1 / length
+                if r > ovl_len:
+                    ovl_len = r
             chist[c, CH_CORR] = cw[c, CW_CORR]
             nx = cgeo[c, CG_NX]
             ny = cgeo[c, CG_NY]
