@@ -239,30 +239,30 @@ def closure(prm, sigma):
     return p * (sigma / p) ** (1.0 - en) / ((1.0 - en) * prm[KN_REF])
 
 
+@njit(cache=True, inline="always")
+def _power_stiffness(prm, sigma, e_col, ref_col, star_col, max_col):
+    """k(σn) = k_ref (σn/p_ref)^e (Pa/m), k_max past the cap σ* (0 at σn = 0 when e > 0); the
+    columns name the normal or the shear set of parameters."""
+    e = prm[e_col]
+    if e == 0.0:
+        return prm[ref_col]
+    if sigma >= prm[star_col]:
+        return prm[max_col]
+    if sigma <= 0.0:
+        return 0.0
+    return prm[ref_col] * (sigma / prm[P_REF]) ** e
+
+
 @njit(cache=True)
 def normal_tangent(prm, sigma):
     """kn(σn) = kn_ref (σn/p_ref)^en (Pa/m), kn_max past the cap (0 at σn = 0 when en > 0)."""
-    en = prm[EN]
-    if en == 0.0:
-        return prm[KN_REF]
-    if sigma >= prm[SIG_STAR]:
-        return prm[KN_MAX]
-    if sigma <= 0.0:
-        return 0.0
-    return prm[KN_REF] * (sigma / prm[P_REF]) ** en
+    return _power_stiffness(prm, sigma, EN, KN_REF, SIG_STAR, KN_MAX)
 
 
 @njit(cache=True)
 def shear_stiffness(prm, sigma):
     """ks(σn) = ks_ref (σn/p_ref)^es (Pa/m), ks_max past the cap (0 at σn = 0 when es > 0)."""
-    es = prm[ES]
-    if es == 0.0:
-        return prm[KS_REF]
-    if sigma >= prm[SIG_STAR_S]:
-        return prm[KS_MAX]
-    if sigma <= 0.0:
-        return 0.0
-    return prm[KS_REF] * (sigma / prm[P_REF]) ** es
+    return _power_stiffness(prm, sigma, ES, KS_REF, SIG_STAR_S, KS_MAX)
 
 
 @njit(cache=True)

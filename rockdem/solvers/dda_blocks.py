@@ -254,7 +254,7 @@ def block_terms(
         if u < 0:
             continue
         fp_penalty = fp_factor * young[b]
-        X, Y = _body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
+        X, Y = body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
         ex = fp_target[k, 0] - (bs[b, BS_X] + X)
         ey = fp_target[k, 1] - (bs[b, BS_Y] + Y)
         t_row(X, Y, 1.0, 0.0, row)
@@ -268,14 +268,14 @@ def block_terms(
         u = uidx[b]
         if u < 0:
             continue
-        X, Y = _body_to_current(bs, b, pl_body[k, 0], pl_body[k, 1])
+        X, Y = body_to_current(bs, b, pl_body[k, 0], pl_body[k, 1])
         t_row(X, Y, pl_force[k, 0], pl_force[k, 1], row)
         for i in range(6):
             fb[u, i] += row[i]
 
 
 @njit(cache=True)
-def _body_to_current(bs, b, x0, y0):
+def body_to_current(bs, b, x0, y0):
     """Current offset from the centroid of the material point at body-frame (x0, y0)."""
     return (
         bs[b, BS_F11] * x0 + bs[b, BS_F12] * y0,
@@ -296,7 +296,7 @@ def point_terms_work(
         u = uidx[b]
         if u < 0:
             continue
-        X, Y = _body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
+        X, Y = body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
         du, dv = point_displacement(dsol[u], X, Y)
         algo += 0.5 * fp_factor * young[b] * (du * du + dv * dv)
     for k in range(pl_block.shape[0]):
@@ -304,7 +304,7 @@ def point_terms_work(
         u = uidx[b]
         if u < 0:
             continue
-        X, Y = _body_to_current(bs, b, pl_body[k, 0], pl_body[k, 1])
+        X, Y = body_to_current(bs, b, pl_body[k, 0], pl_body[k, 1])
         du, dv = point_displacement(dsol[u], X, Y)
         work += pl_force[k, 0] * du + pl_force[k, 1] * dv
     return algo, work
@@ -317,7 +317,7 @@ def fixed_point_energy(bs, fp_block, fp_body, fp_target, fp_factor, young):
     e = 0.0
     for k in range(fp_block.shape[0]):
         b = fp_block[k]
-        X, Y = _body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
+        X, Y = body_to_current(bs, b, fp_body[k, 0], fp_body[k, 1])
         ex = fp_target[k, 0] - (bs[b, BS_X] + X)
         ey = fp_target[k, 1] - (bs[b, BS_Y] + Y)
         e += 0.5 * fp_factor * young[b] * (ex * ex + ey * ey)

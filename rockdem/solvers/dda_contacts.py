@@ -113,12 +113,9 @@ from rockdem.laws.dispatch import (
     update_traction,
 )
 from rockdem.solvers.dda_blocks import (
-    BS_F11,
-    BS_F12,
-    BS_F21,
-    BS_F22,
     BS_UX,
     BS_UY,
+    body_to_current,
     t_row,
 )
 
@@ -214,15 +211,6 @@ def _rel(ca, cb, xb, xa, du):
 
 
 @njit(cache=True)
-def _current(bs, b, x0, y0):
-    """F·X of block b for the body-frame point (x0, y0): offset from its centroid now."""
-    return (
-        bs[b, BS_F11] * x0 + bs[b, BS_F12] * y0,
-        bs[b, BS_F21] * x0 + bs[b, BS_F22] * y0,
-    )
-
-
-@njit(cache=True)
 def contact_geometry(
     nc,
     cint,
@@ -294,13 +282,13 @@ def contact_geometry(
         # Relative geometry from the body-frame cores and the deformation gradients, the
         # centroid offset taken with a compensated difference: gaps keep their digits far
         # from the world origin and between blocks of very different sizes.
-        xa_c, ya_c = _current(bs, a, core_body[v, 0], core_body[v, 1])
+        xa_c, ya_c = body_to_current(bs, a, core_body[v, 0], core_body[v, 1])
         if cint[c, CI_KIND] == KIND_EDGE:
             b0 = vertex_offsets[pb]
             nbv = vertex_offsets[pb + 1] - b0
             f2 = b0 + (f - b0 + 1) % nbv
-            xb, yb = _current(bs, b, core_body[f, 0], core_body[f, 1])
-            ex, ey = _current(
+            xb, yb = body_to_current(bs, b, core_body[f, 0], core_body[f, 1])
+            ex, ey = body_to_current(
                 bs, b, core_body[f2, 0] - core_body[f, 0], core_body[f2, 1] - core_body[f, 1]
             )
             ln = math.sqrt(ex * ex + ey * ey)
@@ -321,7 +309,7 @@ def contact_geometry(
             uy = _rel(pos0[a, 1], pos0[b, 1], yb, ya_c, bs[a, BS_UY] - bs[b, BS_UY])
             dist = (ux * ey - uy * ex) / ln + rb
         else:
-            xb, yb = _current(bs, b, core_body[f, 0], core_body[f, 1])
+            xb, yb = body_to_current(bs, b, core_body[f, 0], core_body[f, 1])
             ux = _rel(pos0[a, 0], pos0[b, 0], xb, xa_c, bs[a, BS_UX] - bs[b, BS_UX])
             uy = _rel(pos0[a, 1], pos0[b, 1], yb, ya_c, bs[a, BS_UY] - bs[b, BS_UY])
             dist = math.sqrt(ux * ux + uy * uy)
@@ -508,6 +496,31 @@ def contact_attempt(
         cs[c, CS_NCHG] = 0
 
 
+@njit(cache=True, inline="always")
+def _add_side(kd, rhs, u, cw, c, col_g, col_s, f0, penalty, k_shear, ue, locked, f_sl):
+    """One block's diagonal 6 × 6 term and right-hand side of penalty contact ``c``.
+
+    ``col_g`` / ``col_s``: the first ``cw`` column of the block's normal (g) and shear (s) gap
+    gradients (CW_GA/CW_SA for block a, CW_GB/CW_SB for b). Normal spring p g gᵀ with force
+    f0 = p g0; locked: shear spring k_s s sᵀ with elastic displacement ``ue``; sliding: the
+    friction force ``f_sl`` along s instead of the shear spring.
+    """
+    for i in range(6):
+        gi = cw[c, col_g + i]
+        si = cw[c, col_s + i]
+        rhs[u, i] -= f0 * gi
+        if locked:
+            rhs[u, i] -= k_shear * ue * si
+            for j in range(6):
+                kd[u, 6 * i + j] += (
+                    penalty * gi * cw[c, col_g + j] + k_shear * si * cw[c, col_s + j]
+                )
+        else:
+            rhs[u, i] -= f_sl * si
+            for j in range(6):
+                kd[u, 6 * i + j] += penalty * gi * cw[c, col_g + j]
+
+
 @njit(cache=True)
 def assemble_contacts(nc, cw, cs, cint, cgeo, chist, joint_params, shear_ratio, kd, rhs, kx, xact):
     """Add every closed contact's springs and every sliding contact's friction force.
@@ -556,35 +569,9 @@ def assemble_contacts(nc, cw, cs, cint, cgeo, chist, joint_params, shear_ratio, 
                 cw[c, CW_FF] = ff
                 f_sl = ff if code == SLIDE_POS else -ff
         if ua >= 0:
-            for i in range(6):
-                gi = cw[c, CW_GA + i]
-                si = cw[c, CW_SA + i]
-                rhs[ua, i] -= f0 * gi
-                if locked:
-                    rhs[ua, i] -= k_shear * ue * si
-                    for j in range(6):
-                        kd[ua, 6 * i + j] += (
-                            penalty * gi * cw[c, CW_GA + j] + k_shear * si * cw[c, CW_SA + j]
-                        )
-                else:
-                    rhs[ua, i] -= f_sl * si
-                    for j in range(6):
-                        kd[ua, 6 * i + j] += penalty * gi * cw[c, CW_GA + j]
+            _add_side(kd, rhs, ua, cw, c, CW_GA, CW_SA, f0, penalty, k_shear, ue, locked, f_sl)
         if ub >= 0:
-            for i in range(6):
-                gi = cw[c, CW_GB + i]
-                si = cw[c, CW_SB + i]
-                rhs[ub, i] -= f0 * gi
-                if locked:
-                    rhs[ub, i] -= k_shear * ue * si
-                    for j in range(6):
-                        kd[ub, 6 * i + j] += (
-                            penalty * gi * cw[c, CW_GB + j] + k_shear * si * cw[c, CW_SB + j]
-                        )
-                else:
-                    rhs[ub, i] -= f_sl * si
-                    for j in range(6):
-                        kd[ub, 6 * i + j] += penalty * gi * cw[c, CW_GB + j]
+            _add_side(kd, rhs, ub, cw, c, CW_GB, CW_SB, f0, penalty, k_shear, ue, locked, f_sl)
         if ua >= 0 and ub >= 0:
             xact[c] = 1
             for i in range(6):
