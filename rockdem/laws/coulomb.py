@@ -100,6 +100,15 @@ COULOMB = JointLaw(
 
 
 @njit(cache=True, inline="always")
+def strength(prm, failed):
+    """(tan φ, c, T) of a packed Coulomb row: the residual set once the contact has failed
+    (``failed`` ≠ 0), the peak set before. Shared by the explicit update and DDA's contacts."""
+    if failed:
+        return prm[TAN_PHI_R], prm[COHESION_R], prm[TENSION_R]
+    return prm[TAN_PHI], prm[COHESION], prm[TENSION]
+
+
+@njit(cache=True, inline="always")
 def coulomb_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step.
 
@@ -128,14 +137,7 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
     kn = prm[KN]
     ks = prm[KS]
     failed = cflag[c, 1]
-    if failed:
-        tan_phi = prm[TAN_PHI_R]
-        coh = prm[COHESION_R]
-        ten = prm[TENSION_R]
-    else:
-        tan_phi = prm[TAN_PHI]
-        coh = prm[COHESION]
-        ten = prm[TENSION]
+    tan_phi, coh, ten = strength(prm, failed)
     u_dil = chist[c, CH_LAW]
     sigma = kn * (overlap + u_dil)
     us = chist[c, 2] + dus

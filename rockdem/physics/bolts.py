@@ -55,6 +55,22 @@ BS_DP, BS_DP_TRIAL, BS_STEP, BS_N, BS_S, BS_W, BS_W_TRIAL = range(7)
 N_BS = 7
 
 
+@njit(cache=True, inline="always")
+def axial_return_mapping(t0, ka, ny, stretch, dp):
+    """Axial force of an elastic–perfectly plastic bolt (shared by the DEM and DDA kernels).
+
+    N = T0 + k_a (δ − δp), capped at ±N_y; at the cap the plastic elongation δp is moved so
+    that N = ±N_y exactly. Arguments: pretension T0 (N/m), axial stiffness k_a (N/m/m), yield
+    force N_y (N/m), stretch δ = ℓ − ℓ0 (m), plastic elongation δp (m). Returns (N, δp_new).
+    """
+    n = t0 + ka * (stretch - dp)
+    if n > ny:
+        return ny, stretch - (ny - t0) / ka
+    if n < -ny:
+        return -ny, stretch - (-ny - t0) / ka
+    return n, dp
+
+
 @njit(cache=True)
 def bolt_loads(step, pos, bolt_blocks, par, state, frc):
     """Add the bolt forces and moments to ``frc``; return (elastic energy, plastic work) (J/m).
@@ -106,15 +122,7 @@ def bolt_loads(step, pos, bolt_blocks, par, state, frc):
         t0 = par[i, BP_T0]
         dp = state[i, BS_DP]
         stretch = ell - par[i, BP_L0]
-        n = t0 + ka * (stretch - dp)
-        if n > ny:
-            dp_new = stretch - (ny - t0) / ka
-            n = ny
-        elif n < -ny:
-            dp_new = stretch - (-ny - t0) / ka
-            n = -ny
-        else:
-            dp_new = dp
+        n, dp_new = axial_return_mapping(t0, ka, ny, stretch, dp)
         w = state[i, BS_W] + ny * abs(dp_new - dp) if dp_new != dp else state[i, BS_W]
         state[i, BS_DP_TRIAL] = dp_new
         state[i, BS_W_TRIAL] = w

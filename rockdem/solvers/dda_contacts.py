@@ -98,14 +98,11 @@ from rockdem.contact.layout import (
     KIND_EDGE,
 )
 from rockdem.laws.coulomb import (
-    COHESION,
     COHESION_R,
-    TAN_PHI,
     TAN_PHI_R,
-    TENSION,
-    TENSION_R,
 )
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
+from rockdem.laws.coulomb import strength as coulomb_strength
 from rockdem.laws.dispatch import (
     dilation_opening,
     elastic_energy_density,
@@ -796,14 +793,7 @@ def evaluate_contacts(
             length = cgeo[c, CG_LEN]
             penalty = cw[c, CW_P]
             k_shear = shear_ratio * penalty
-            if cflag[c, CF_FAILED] != 0:
-                tan_phi = prm[TAN_PHI_R]
-                coh = prm[COHESION_R]
-                ten = prm[TENSION_R]
-            else:
-                tan_phi = prm[TAN_PHI]
-                coh = prm[COHESION]
-                ten = prm[TENSION]
+            tan_phi, coh, ten = coulomb_strength(prm, cflag[c, CF_FAILED])
             fn = -penalty * gap
             tol = cw[c, CW_TOL]
             new = code

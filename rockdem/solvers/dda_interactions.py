@@ -73,6 +73,7 @@ from rockdem.physics.bolts import (
     BP_L0,
     BP_T0,
     BP_YIELD,
+    axial_return_mapping,
 )
 from rockdem.physics.water import surface_height
 from rockdem.solvers import dda_blocks as B
@@ -242,8 +243,8 @@ def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bg, bu):
     """
     for i in range(bolt_blocks.shape[0]):
         xa, ya, xb, yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
-        ex = dx / ell
-        ey = dy / ell
+        ex = dx / ell if ell > 0.0 else 0.0
+        ey = dy / ell if ell > 0.0 else 0.0
         n0 = bolt_state[i, BT_N]
         ks = par[i, BP_KS]
         ka = par[i, BP_KA]
@@ -361,19 +362,12 @@ def bolt_commit(bs, bolt_blocks, par, bolt_state):
         t0 = par[i, BP_T0]
         dp = bolt_state[i, BT_DP]
         stretch = ell - par[i, BP_L0]
-        n = t0 + ka * (stretch - dp)
-        dp_new = dp
-        if n > ny:
-            dp_new = stretch - (ny - t0) / ka
-            n = ny
-        elif n < -ny:
-            dp_new = stretch - (-ny - t0) / ka
-            n = -ny
+        n, dp_new = axial_return_mapping(t0, ka, ny, stretch, dp)
         bolt_state[i, BT_W] += ny * abs(dp_new - dp) if dp_new != dp else 0.0
         bolt_state[i, BT_DP] = dp_new
         bolt_state[i, BT_N] = n
-        ex = dx / ell
-        ey = dy / ell
+        ex = dx / ell if ell > 0.0 else 0.0
+        ey = dy / ell if ell > 0.0 else 0.0
         bolt_state[i, BT_S] = ks * (sx * ey - sy * ex)
         elastic += 0.5 * n * n / ka + 0.5 * ks * (sx * sx + sy * sy)
         plastic += bolt_state[i, BT_W]
