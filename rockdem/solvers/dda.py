@@ -621,6 +621,13 @@ class DdaSolver:
                 ia = self.buf.cint[bad, CI_BLOCK_A]
                 ib = self.buf.cint[bad, CI_BLOCK_B]
                 who = f" (e.g. the contact between blocks '{b.names[ia]}' and '{b.names[ib]}')"
+            if self.sim[S.S_BAD_VALUE] < 0.0:
+                return (
+                    f"{when} the open-close iteration found no consistent friction state: a "
+                    f"sliding contact{who} slips against its friction force (its friction "
+                    f"would create energy) after {U.MAX_CUTS} time-step cuts ({dt_try}); "
+                    "raise [solver] max_oci_iterations or lower dt"
+                )
             return (
                 f"{when} the open-close iteration did not converge: contacts still open and "
                 f"close{who} after {self.model.scene.solver.max_oci_iterations} iterations "
@@ -870,6 +877,7 @@ class DdaSolver:
             "oci_two_cycles": int(i[S.I_2CYCLES]),
             "oci_unconverged_steps": int(i[S.I_UNCONVERGED]),
             "oci_capped_friction_steps": int(i[S.I_SLIP_CAPPED]),
+            "dt_cuts_reversed_slip": int(i[S.I_REVERSED]),
             "solves": int(i[S.I_SOLVES]),
             "linear_solver": s.linear_solver,
             "cg_iterations_mean": float(i[S.I_CG_ITERS]) / max(int(i[S.I_SOLVES]), 1),

@@ -284,6 +284,32 @@ def body_to_current(bs, b, x0, y0):
 
 
 @njit(cache=True)
+def stretch_minus_identity(bs, b, wx, wy):
+    """(V − I) w for block b, V the left stretch of its deformation gradient F = V R.
+
+    The rounded surface of a deformable block is the affine image F (core ⊕ disc): the surface
+    point r n beside a core corner (body frame Rᵀ n) is at F X_core + V r n, i.e. the rounding
+    offset is stretched by V. A step's solve moves that surface point with the strain (the
+    strain acts at the surface, dda_contacts._delta), so the next step must measure the gap
+    from the stretched offset too, or every step starts with a spurious penetration change
+    (V − I) r n — ε r, which times a 50 E penalty is of the order of the contact force itself
+    for a slender block (issue 22). 2D polar decomposition: R = R(atan2(F21 − F12, F11 + F22)).
+    """
+    f11 = bs[b, BS_F11]
+    f12 = bs[b, BS_F12]
+    f21 = bs[b, BS_F21]
+    f22 = bs[b, BS_F22]
+    th = math.atan2(f21 - f12, f11 + f22)
+    c = math.cos(th)
+    s = math.sin(th)
+    # V = F Rᵀ (symmetric for this θ)
+    v11 = f11 * c - f12 * s - 1.0
+    v12 = f11 * s + f12 * c
+    v22 = f21 * s + f22 * c - 1.0
+    return v11 * wx + v12 * wy, v12 * wx + v22 * wy
+
+
+@njit(cache=True)
 def point_terms_work(
     bs, uidx, dsol, fp_block, fp_body, fp_target, fp_factor, young, pl_block, pl_body, pl_force
 ):

@@ -113,6 +113,7 @@ from rockdem.solvers.dda_blocks import (
     BS_UX,
     BS_UY,
     body_to_current,
+    stretch_minus_identity,
     t_row,
 )
 
@@ -291,9 +292,20 @@ def contact_geometry(
             ln = math.sqrt(ex * ex + ey * ey)
             nx = ey / ln
             ny = -ex / ln
-            # B's surface edge: the core edge offset by r_B (a material line of B).
+            # B's surface edge: the core edge offset by r_B (a material line of B), the offset
+            # stretched with B (the surface of F (core ⊕ disc)); A's arc centre likewise sits
+            # r_A from A's stretched surface (stretch_minus_identity: consistent with the
+            # solve, which moves the surface points with the strain).
             xb += rb * nx
             yb += rb * ny
+            if uidx[b] >= 0:
+                ox, oy = stretch_minus_identity(bs, b, rb * nx, rb * ny)
+                xb += ox
+                yb += oy
+            if uidx[a] >= 0:
+                ox, oy = stretch_minus_identity(bs, a, ra * nx, ra * ny)
+                xa_c -= ox
+                ya_c -= oy
             cw[c, CW_XB] = xb
             cw[c, CW_YB] = yb
             cw[c, CW_XBS] = xb
@@ -307,15 +319,27 @@ def contact_geometry(
             dist = (ux * ey - uy * ex) / ln + rb
         else:
             xb, yb = body_to_current(bs, b, core_body[f, 0], core_body[f, 1])
-            ux = _rel(pos0[a, 0], pos0[b, 0], xb, xa_c, bs[a, BS_UX] - bs[b, BS_UX])
-            uy = _rel(pos0[a, 1], pos0[b, 1], yb, ya_c, bs[a, BS_UY] - bs[b, BS_UY])
-            dist = math.sqrt(ux * ux + uy * uy)
-            if dist > 0.0:
-                nx = ux / dist
-                ny = uy / dist
-            else:
-                nx = cgeo[c, CG_NX]
-                ny = cgeo[c, CG_NY]
+            for _ in range(2):
+                # (second pass: the arc centres of the stretched surfaces, see corner–edge)
+                ux = _rel(pos0[a, 0], pos0[b, 0], xb, xa_c, bs[a, BS_UX] - bs[b, BS_UX])
+                uy = _rel(pos0[a, 1], pos0[b, 1], yb, ya_c, bs[a, BS_UY] - bs[b, BS_UY])
+                dist = math.sqrt(ux * ux + uy * uy)
+                if dist > 0.0:
+                    nx = ux / dist
+                    ny = uy / dist
+                else:
+                    nx = cgeo[c, CG_NX]
+                    ny = cgeo[c, CG_NY]
+                if _ == 1 or (uidx[a] < 0 and uidx[b] < 0):
+                    break
+                if uidx[b] >= 0:
+                    ox, oy = stretch_minus_identity(bs, b, rb * nx, rb * ny)
+                    xb += ox
+                    yb += oy
+                if uidx[a] >= 0:
+                    ox, oy = stretch_minus_identity(bs, a, ra * nx, ra * ny)
+                    xa_c -= ox
+                    ya_c -= oy
             cw[c, CW_XB] = xb
             cw[c, CW_YB] = yb
             cw[c, CW_XBS] = xb + rb * nx
@@ -708,12 +732,15 @@ def evaluate_contacts(
 
     Returns (number of state changes, largest relative change of a closed contact's spring
     force or a sliding contact's normal force since the previous iteration, number of the
-    changes that open or close a contact).
+    changes that open or close a contact, number of sliding Coulomb contacts whose plastic slip
+    runs against their friction force by more than 10 × tol — pinned or not: a solve with such
+    a contact does negative friction work and must not be accepted).
     """
     th = np.empty((1, chist.shape[1]))
     tf = np.empty((1, cflag.shape[1]), np.int8)
     changes = 0
     opened_closed = 0
+    reversed_slip = 0
     fn_change = 0.0
     ga = np.empty(6)
     gb = np.empty(6)
@@ -819,6 +846,11 @@ def evaluate_contacts(
                 plastic = ds - (sgn * cw[c, CW_FF] / k_shear - chist[c, CH_UE])
                 if sgn * plastic < -tol and cw[c, CW_FF] > penalty * tol:
                     new = LOCKED
+                    if sgn * plastic < -10.0 * tol:
+                        # Its friction force pushes the slip instead of resisting it: accepting
+                        # this solve would create energy −F_f |slip| (issue 22); counted even
+                        # when the contact is pinned below, so the step is not accepted so.
+                        reversed_slip += 1
             if new == code and code != OPEN:
                 band = max(abs(fn), penalty * tol)
                 rel = penalty * model_err / band
@@ -844,7 +876,7 @@ def evaluate_contacts(
             if (new == OPEN) != (code == OPEN):
                 opened_closed += 1
         cs[c, CS_CODE] = new
-    return changes, fn_change, opened_closed
+    return changes, fn_change, opened_closed, reversed_slip
 
 
 @njit(cache=True)

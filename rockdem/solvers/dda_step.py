@@ -119,8 +119,9 @@ N_SIM = 14
     I_SLIP_CAPPED,
     I_CAPPED,
     I_BAD_BLOCK,
-) = range(29)
-N_ISIM = 29
+    I_REVERSED,
+) = range(30)
+N_ISIM = 30
 # float64 accumulators `acc` (J per m unless noted).
 (
     A_KINETIC,
@@ -267,6 +268,25 @@ def _flipping_contact(nc, cw, cs):
             if g > worst:
                 worst = g
                 who = c
+    return who
+
+
+@njit(cache=True)
+def _reversed_contact(nc, cw, cs, chist, shear_ratio):
+    """The sliding Coulomb contact whose plastic slip runs furthest against its friction force
+    (−1: none)."""
+    who = -1
+    worst = 0.0
+    for c in range(nc):
+        code = cs[c, C.CS_CODE1]
+        if cs[c, C.CS_LAW] != 0 or (code != C.SLIDE_POS and code != C.SLIDE_NEG):
+            continue
+        sgn = 1.0 if code == C.SLIDE_POS else -1.0
+        k_s = shear_ratio * cw[c, C.CW_P]
+        plastic = cw[c, C.CW_DS] + chist[c, C.CH_UE] - sgn * cw[c, C.CW_FF] / k_s
+        if -sgn * plastic > worst:
+            worst = -sgn * plastic
+            who = c
     return who
 
 
@@ -676,7 +696,7 @@ def run_chunk(
                 _fail_nan(isim, dsol, nu, ublk, order_pos, -1)
                 return UNSTABLE_NAN, swapped
             continue
-        changes, fn_change, n_oc = C.evaluate_contacts(
+        changes, fn_change, n_oc, n_rev = C.evaluate_contacts(
             nc,
             cw,
             cs,
@@ -746,6 +766,20 @@ def run_chunk(
         if not converged:
             isim[I_PHASE] = PH_ASSEMBLE
             continue
+        if n_rev > 0:
+            # A sliding contact whose slip runs against its friction force (kept so by the
+            # pinning rules, a 2-cycle break or the cap): the solve creates energy through
+            # friction (issue 22: a resting post thrown off its base). Not accepted: Δt is cut
+            # as for an open–close failure; with the cuts spent the run stops.
+            isim[I_OCI_CUTS] += 1
+            isim[I_REVERSED] += 1
+            if _cut(sim, isim, cfg):
+                continue
+            isim[I_UNCONVERGED] += 1
+            isim[I_BAD] = _reversed_contact(nc, cw, cs, chist, cfg[C_SHEAR_RATIO])
+            sim[S_BAD_VALUE] = -1.0  # (tells failure_message which OCI failure)
+            isim[I_PHASE] = PH_STEP
+            return UNSTABLE_OCI, swapped
         # ---------------------------------------------------------------- step control
         ratio, _who = B.max_displacement_ratio(bs, bc, ublk, dsol)
         if ratio > 1.0 and isim[I_CUTS_STEP] < cfg[C_MAX_CUTS]:
