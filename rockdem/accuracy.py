@@ -90,7 +90,21 @@ def assess(summary: dict) -> dict:
     # energy ledger and no contact overlaps); it is listed under "not_measured".
     missing = []
     energy = summary.get("energy") or {}
-    if "relative_residual" in energy:
+    # Nothing loads the model (rockdem.loading): it stays at rest and its ledger is round-off,
+    # so a residual relative to it says nothing about the time step; say what is wrong instead.
+    unloaded = (
+        summary.get("loads") == []
+        and not float(energy.get("initial_elastic", 0.0))
+        and not float(energy.get("initial_kinetic", 0.0))
+    )
+    if unloaded:
+        worse(
+            "check",
+            "nothing loads the model (no gravity, initial velocity, prescribed motion, water, "
+            "bolt pretension or [[load]]): the blocks stay where they are, so the run shows "
+            "nothing and its energy balance is not graded; add [scene] gravity or a load",
+        )
+    elif "relative_residual" in energy:
         residual = abs(float(energy["relative_residual"]))
         worse(
             _grade(residual, RESIDUAL),

@@ -34,6 +34,7 @@ import numpy as np
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
 from rockdem.errors import RockdemError
+from rockdem.loading import load_sources
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -426,6 +427,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
         "n_free_blocks": int(np.sum(model.blocks.kind == 0)),
+        "loads": load_sources(model, solver),
         **solver.ledger(),
         "energy": solver.energy(),
         "settings": {

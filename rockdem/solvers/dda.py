@@ -623,10 +623,10 @@ class DdaSolver:
                 who = f" (e.g. the contact between blocks '{b.names[ia]}' and '{b.names[ib]}')"
             if self.sim[S.S_BAD_VALUE] < 0.0:
                 return (
-                    f"{when} the open-close iteration found no consistent friction state: a "
-                    f"sliding contact{who} slips against its friction force (its friction "
-                    f"would create energy) after {U.MAX_CUTS} time-step cuts ({dt_try}); "
-                    "raise [solver] max_oci_iterations or lower dt"
+                    f"{when} the open-close iteration did not converge: a sliding contact{who} "
+                    "still slips against its friction force (accepting it would create energy) "
+                    f"after {U.MAX_CUTS} time-step cuts ({dt_try}); raise [solver] "
+                    "max_oci_iterations or lower dt"
                 )
             return (
                 f"{when} the open-close iteration did not converge: contacts still open and "
@@ -658,7 +658,8 @@ class DdaSolver:
             "boundary_work": float(a[S.A_BOUNDARY]),
             "penalty_change_work": float(a[S.A_PENALTY_WORK]),
             "initial_kinetic": self.kinetic0,
-            "initial_elastic": 0.0,
+            # Springs of the Coulomb contacts closed at the start (blocks placed overlapping).
+            "initial_elastic": float(a[S.A_ELASTIC0]),
         }
         residual = (
             terms["kinetic"]
@@ -670,6 +671,7 @@ class DdaSolver:
             - terms["boundary_work"]
             - terms["penalty_change_work"]
             - self.kinetic0
+            - terms["initial_elastic"]
         )
         residual += self._interaction_terms(terms)
         scale = max(abs(v) for v in terms.values()) or 1.0

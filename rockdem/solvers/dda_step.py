@@ -148,8 +148,9 @@ N_ISIM = 30
     A_BOND_FRACTURE,
     A_BOND_ALGO,
     A_BOND_BROKEN,
-) = range(24)
-N_ACC = 24
+    A_ELASTIC0,
+) = range(25)
+N_ACC = 25
 # float64 settings `cfg`.
 (
     C_GX,
@@ -269,6 +270,28 @@ def _flipping_contact(nc, cw, cs):
                 worst = g
                 who = c
     return who
+
+
+@njit(cache=True)
+def _initial_springs(nc, cw, cs, cint, chist, cflag, joint_law):
+    """Coulomb contacts closed at the first step start (blocks placed overlapping) are closed
+    springs with their start force p × overlap, like a carried contact: the first step then
+    books their release as for any other spring, and their energy ½ p overlap² (returned, J/m)
+    is the ledger's ``initial_elastic`` and an energy source of the runaway check (as DEM's
+    elastic(0)). Idempotent: only ever called at step 0."""
+    e0 = 0.0
+    for c in range(nc):
+        j = cint[c, CI_JOINT]
+        if cs[c, C.CS_CODE0] == C.OPEN or j < 0 or joint_law[j] != C.COULOMB_ID:
+            continue
+        # (A contact closed within its tolerance at a small positive gap is a spring too: its
+        # energy ½ p gap² keeps the ledger exact; the force −p gap is then slightly tensile.)
+        p = cw[c, C.CW_P]
+        ovl = -cw[c, C.CW_GAP0]
+        cflag[c, C.CF_STATE] = 1
+        chist[c, C.CH_FN] = p * ovl
+        e0 += 0.5 * p * ovl * ovl
+    return e0
 
 
 @njit(cache=True)
@@ -536,6 +559,8 @@ def run_chunk(
             )
             if n_capped > isim[I_CAPPED]:
                 isim[I_CAPPED] = n_capped
+            if isim[I_STEP] == 0:
+                acc[A_ELASTIC0] = _initial_springs(nc, cw, cs, cint, chist, cflag, joint_law)
             for c in range(nc):
                 if cint[c, CI_JOINT] < 0:
                     cs[c, C.CS_CODE0] = C.OPEN
@@ -917,7 +942,7 @@ def run_chunk(
         work_in = acc[A_BOUNDARY] + acc[A_PENALTY_WORK] + acc[A_WATER_WORK]
         if work_in > acc[A_MAX_WORK]:
             acc[A_MAX_WORK] = work_in
-        source = cfg[C_KINETIC0] + acc[A_MAX_RELEASED] + acc[A_MAX_WORK]
+        source = cfg[C_KINETIC0] + acc[A_ELASTIC0] + acc[A_MAX_RELEASED] + acc[A_MAX_WORK]
         limit = cfg[C_KE_FACTOR] * source + cfg[C_KE_FLOOR]
         if not acc[A_KINETIC] <= limit:
             isim[I_BAD_BLOCK] = _most_kinetic(bs, ublk, mw)
