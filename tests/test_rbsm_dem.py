@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import rockdem
+from rockdem.accuracy import assess
 from rockdem.errors import SceneError
 from rockdem.model import build_model
 from rockdem.scene import Bond, Mesh
@@ -189,8 +190,7 @@ def test_rock_bridge_cracks_in_tension_and_the_block_slides():
     """Case values: the bridge's tensile capacity ft × 0.4 m = 8 kN/m is below the horizontal
     pull of the out-of-balance weight, 14.8 kN/m (see the case file): the bridge cracks, first
     in tension, and the block then slides down the 35° joint like the free block,
-    d = a t²/2 with a = g (sin 35° − cos 35° tan 30°) = 0.987 m/s² (5 %: debris of the bridge
-    pushes it)."""
+    d = a t²/2 with a = g (sin 35° − cos 35° tan 30°) = 0.987 m/s² (1 %; measured +0.4 %)."""
     s, d = _bridge_run(2e4, 1e5)
     led = s.bonds.ledger(s.steps)
     ps, ph, _ = s.bonds.state(s.steps)
@@ -203,9 +203,15 @@ def test_rock_bridge_cracks_in_tension_and_the_block_slides():
     a = 9.81 * (
         math.sin(math.radians(35)) - math.cos(math.radians(35)) * math.tan(math.radians(30))
     )
-    assert dist == pytest.approx(0.5 * a * 1.0**2, rel=0.05)
+    assert dist == pytest.approx(0.5 * a * 1.0**2, rel=0.01)
     assert math.degrees(math.atan2(d[1], d[0])) == pytest.approx(-35.0, abs=0.5)
     assert abs(s.energy()["relative_residual"]) < 1e-3
+    # A shipped case is an example of a good run (issue 19.8: with an open crack foot the
+    # bridge fell onto one cell corner, overlap 0.117 of the cell, 3.9 of its contact length).
+    summary = {"status": "completed", "solver": "dem", "mode": "dynamic"}
+    summary.update(s.ledger(), energy=s.energy())
+    assert summary["max_overlap_to_size"] < 1e-3 and summary["max_overlap_to_length"] < 1e-2
+    assert assess(summary)["verdict"] == "good", assess(summary)
 
 
 def test_rock_bridge_holds_when_strong():
@@ -229,18 +235,18 @@ def test_bond_outputs(tmp_path):
     scene.output.figure = False
     result = rockdem.run(scene, out=tmp_path)
     s = result.summary
-    assert s["n_bonds"] == 38 and s["n_bond_points"] == 76
+    assert s["n_bonds"] == 40 and s["n_bond_points"] == 80
     assert s["broken_points"] == s["broken_points_tension"] + s["broken_points_shear"] > 0
     assert "bond_elastic" in s["energy"] and "bond_handover_energy" in s["energy"]
     with open(tmp_path / "bonds.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 38
+    assert len(rows) == 40
     assert {r["state"] for r in rows} <= {"intact", "partly_broken", "broken"}
     broken = [r for r in rows if r["state"] == "broken"]
     assert broken and all(float(r["break_time_1"]) <= 0.02 for r in broken)
     assert sum((r["mode_1"] != "") + (r["mode_2"] != "") for r in rows) == s["broken_points"]
     frame = meshio.read(tmp_path / "frames" / "bonds_0002.vtu")
-    assert frame.cells[0].type == "line" and len(frame.cells[0].data) == 38
+    assert frame.cells[0].type == "line" and len(frame.cells[0].data) == 40
     state = frame.cell_data["state"][0]
     assert (state == 2).sum() == len(broken)
     assert "normal_force" in frame.cell_data and "shear_force" in frame.cell_data
