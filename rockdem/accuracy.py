@@ -35,7 +35,9 @@ states left pending at the iteration cap (check); a step that does not converge 
 time-step cuts stops the run as unstable (poor). Static RBSM: load steps left without a
 converged equilibrium (poor). A quasi-static run that ended without reaching its
 unbalanced-force ratio is "check". An indicator the solver does not measure is not graded and
-is listed under ``not_measured``.
+is listed under ``not_measured``. A model that nothing loads (the summary's ``loads`` is empty,
+see :mod:`rockdem.loading`, and it starts without kinetic or spring energy) is "check" with a
+note saying so: its energy ledger is round-off (~1e-20 J/m), so its residual is not graded.
 """
 
 from __future__ import annotations

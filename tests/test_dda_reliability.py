@@ -409,15 +409,12 @@ def test_repeat_dda_runs_are_byte_identical(tmp_path):
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known DDA weakness (measured): the jointed slope with max_oci_iterations = 20 "
-    "creates energy through friction (friction_dissipated = -1.8e6 J/m by step 10) and is "
-    "stopped by the runaway energy check at t = 0.041 s; with dda_contacts.PIN_AFTER raised "
-    "to 1000 (no contact pinned) it completes, so the pinning rules (no re-lock, sliding "
-    "direction kept) are the likely cause; at the default cap 10 it completes",
-)
 def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
+    """The undamped jointed slope by DDA with max_oci_iterations = 20 completes without creating
+    energy through friction. It used to stop at t = 0.041 s on the runaway-energy check with
+    friction_dissipated = −1.8e6 J/m: the pinning rules (sliding direction kept) and 2-cycle
+    breaks accepted sliding contacts whose slip ran against their friction force; such solves
+    are now refused (Δt cut, dt_cuts_reversed_slip; issue 22)."""
     text = (Path(__file__).resolve().parents[1] / "cases" / "jointed_slope.toml").read_text()
     text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
     text = text.replace('method = "dem"', 'method = "dda"\nmax_oci_iterations = 20')
@@ -427,3 +424,6 @@ def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
     path.write_text(text, encoding="utf-8")
     r = rockdem.run(rockdem.load_scene(path))
     assert r.status == "completed", r.summary["message"]
+    e = r.summary["energy"]
+    assert e["friction_dissipated"] >= 0.0
+    assert abs(e["relative_residual"]) < 1e-2

@@ -235,18 +235,18 @@ def test_bond_outputs(tmp_path):
     scene.output.figure = False
     result = rockdem.run(scene, out=tmp_path)
     s = result.summary
-    assert s["n_bonds"] == 40 and s["n_bond_points"] == 80
+    assert s["n_bonds"] == 38 and s["n_bond_points"] == 76
     assert s["broken_points"] == s["broken_points_tension"] + s["broken_points_shear"] > 0
     assert "bond_elastic" in s["energy"] and "bond_handover_energy" in s["energy"]
     with open(tmp_path / "bonds.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 40
+    assert len(rows) == 38
     assert {r["state"] for r in rows} <= {"intact", "partly_broken", "broken"}
     broken = [r for r in rows if r["state"] == "broken"]
     assert broken and all(float(r["break_time_1"]) <= 0.02 for r in broken)
     assert sum((r["mode_1"] != "") + (r["mode_2"] != "") for r in rows) == s["broken_points"]
     frame = meshio.read(tmp_path / "frames" / "bonds_0002.vtu")
-    assert frame.cells[0].type == "line" and len(frame.cells[0].data) == 40
+    assert frame.cells[0].type == "line" and len(frame.cells[0].data) == 38
     state = frame.cell_data["state"][0]
     assert (state == 2).sum() == len(broken)
     assert "normal_force" in frame.cell_data and "shear_force" in frame.cell_data

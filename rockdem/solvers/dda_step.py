@@ -285,9 +285,12 @@ def _initial_springs(nc, cw, cs, cint, chist, cflag, joint_law):
         if cs[c, C.CS_CODE0] == C.OPEN or j < 0 or joint_law[j] != C.COULOMB_ID:
             continue
         # (A contact closed within its tolerance at a small positive gap is a spring too: its
-        # energy ½ p gap² keeps the ledger exact; the force −p gap is then slightly tensile.)
+        # energy ½ p gap² keeps the ledger exact; the force −p gap is then slightly tensile. A
+        # gap within its round-off is exact contact: blocks placed touching start unloaded.)
         p = cw[c, C.CW_P]
         ovl = -cw[c, C.CW_GAP0]
+        if abs(ovl) <= cw[c, C.CW_RND]:
+            ovl = 0.0
         cflag[c, C.CF_STATE] = 1
         chist[c, C.CH_FN] = p * ovl
         e0 += 0.5 * p * ovl * ovl
