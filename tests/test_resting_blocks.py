@@ -140,10 +140,14 @@ def _dem_issue_12(case, measured):
     "b, h, tilt, phi",
     [
         CASES[0],
-        _dem_issue_12(CASES[1], "creeps 2.6 mm downhill in 0.3 s"),
+        _dem_issue_12(CASES[1], "creeps 2.5 mm downhill in 0.3 s"),
+        _dem_issue_12(CASES[2], "creeps 1.0 mm downhill in 0.3 s"),
         _dem_issue_12(CASES[3], "creeps 43 µm in 0.3 s"),
+        _dem_issue_12(CASES[4], "creeps 9.0 mm (0.08 m/s) at 25° with φ = 40°"),
         CASES[5],
+        CASES[6],
         _dem_issue_12(CASES[7], "slides 0.04247 m, 3.7 % ahead of a t²/2"),
+        _dem_issue_12(CASES[8], "slides 0.04493 m, 9.7 % ahead of a t²/2 (rocking)"),
     ],
 )
 def test_dem_block_stands_topples_or_slides_as_rigid_limit_analysis(b, h, tilt, phi):
