@@ -46,7 +46,8 @@ from rockdem.solvers.state_reader import StateReader
 
 _PAUSED = S.PAUSED
 #: Layout version of :meth:`DdaSolver.checkpoint_state` (bump when its arrays change meaning).
-STATE_VERSION = 2
+#: 3: ``isim`` gained the reversed-slip cut counter, ``acc`` the initial spring energy.
+STATE_VERSION = 3
 #: Solver arrays of fixed shape that are state (everything the next steps read before writing):
 #: block state (positions, F, velocities, stresses, strains, displacements), the scalars (time,
 #: Δt and its cut/regrowth state, penalty after raises, counters), accumulators (energy

@@ -715,6 +715,7 @@ def evaluate_contacts(
     dknown,
     bs,
     exact,
+    rev_tol,
 ):
     """Gaps and slips after a solve and the next iteration's states.
 
@@ -733,8 +734,8 @@ def evaluate_contacts(
     Returns (number of state changes, largest relative change of a closed contact's spring
     force or a sliding contact's normal force since the previous iteration, number of the
     changes that open or close a contact, number of sliding Coulomb contacts whose plastic slip
-    runs against their friction force by more than 10 × tol — pinned or not: a solve with such
-    a contact does negative friction work and must not be accepted).
+    runs against their friction force by more than ``rev_tol`` × tol — pinned or not: a solve
+    with such a contact does negative friction work and must not be accepted).
     """
     th = np.empty((1, chist.shape[1]))
     tf = np.empty((1, cflag.shape[1]), np.int8)
@@ -846,7 +847,7 @@ def evaluate_contacts(
                 plastic = ds - (sgn * cw[c, CW_FF] / k_shear - chist[c, CH_UE])
                 if sgn * plastic < -tol and cw[c, CW_FF] > penalty * tol:
                     new = LOCKED
-                    if sgn * plastic < -10.0 * tol:
+                    if sgn * plastic < -rev_tol * tol:
                         # Its friction force pushes the slip instead of resisting it: accepting
                         # this solve would create energy −F_f |slip| (issue 22); counted even
                         # when the contact is pinned below, so the step is not accepted so.

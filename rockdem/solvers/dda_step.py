@@ -181,8 +181,9 @@ N_ACC = 25
     C_KE_FLOOR,
     C_WATER,
     C_GAMMA_W,
-) = range(28)
-N_CFG = 28
+    C_REV_TOL,
+) = range(29)
+N_CFG = 29
 
 
 @njit(cache=True)
@@ -740,6 +741,7 @@ def run_chunk(
             dknown,
             bs,
             cfg[C_EXACT] != 0.0,
+            cfg[C_REV_TOL],
         )
         for c in range(nc):
             if cint[c, CI_JOINT] < 0 and cs[c, C.CS_CODE] != C.OPEN:
