@@ -411,14 +411,15 @@ def test_repeat_dda_runs_are_byte_identical(tmp_path):
 
 def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
     """The undamped jointed slope by DDA with max_oci_iterations = 20 completes without creating
-    energy through friction. It used to stop at t = 0.041 s on the runaway-energy check with
-    friction_dissipated = −1.8e6 J/m: the pinning rules (sliding direction kept) and 2-cycle
+    energy through friction. It used to stop on the runaway-energy check (this 0.2 s form at
+    t = 0.081 s; a 1 s run at 0.041 s with friction_dissipated = −1.8e6 J/m): the pinning rules (sliding direction kept) and 2-cycle
     breaks accepted sliding contacts whose slip ran against their friction force; such solves
     are now refused (Δt cut, dt_cuts_reversed_slip; issue 22)."""
     text = (Path(__file__).resolve().parents[1] / "cases" / "jointed_slope.toml").read_text()
     text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
     text = text.replace('method = "dem"', 'method = "dda"\nmax_oci_iterations = 20')
-    text = text.replace("duration = 2.0", "duration = 1.0")  # dt = 0.01 s
+    # 0.2 s at dt = 0.01 s (the old failure came at 0.041 s; 1 s takes ~27 s and gives the same)
+    text = text.replace("duration = 2.0", "duration = 0.2\ndt = 0.01")
     text = text.replace('damping = { kind = "local", factor = 0.8 }\n', "")
     path = tmp_path / "slope.toml"
     path.write_text(text, encoding="utf-8")
