@@ -412,9 +412,10 @@ def test_repeat_dda_runs_are_byte_identical(tmp_path):
 def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
     """The undamped jointed slope by DDA with max_oci_iterations = 20 completes without creating
     energy through friction. It used to stop on the runaway-energy check (this 0.2 s form at
-    t = 0.081 s; a 1 s run at 0.041 s with friction_dissipated = −1.8e6 J/m): the pinning rules (sliding direction kept) and 2-cycle
-    breaks accepted sliding contacts whose slip ran against their friction force; such solves
-    are now refused (Δt cut, dt_cuts_reversed_slip; issue 22)."""
+    t = 0.081 s; a 1 s run at 0.041 s with friction_dissipated = −1.8e6 J/m): the pinning
+    rules (sliding direction kept) and 2-cycle breaks accepted sliding contacts whose slip ran
+    against their friction force; such solves are now refused (Δt cut, dt_cuts_reversed_slip;
+    issue 22)."""
     text = (Path(__file__).resolve().parents[1] / "cases" / "jointed_slope.toml").read_text()
     text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
     text = text.replace('method = "dem"', 'method = "dda"\nmax_oci_iterations = 20')
