@@ -733,15 +733,17 @@ def evaluate_contacts(
 
     Returns (number of state changes, largest relative change of a closed contact's spring
     force or a sliding contact's normal force since the previous iteration, number of the
-    changes that open or close a contact, number of sliding Coulomb contacts whose plastic slip
-    runs against their friction force by more than ``rev_tol`` × tol — pinned or not: a solve
-    with such a contact does negative friction work and must not be accepted).
+    changes that open or close a contact, and the share of the friction work of this solve's
+    sliding Coulomb contacts that is *created*: F_f |plastic slip| of the contacts whose plastic
+    slip runs against their friction force by more than ``rev_tol`` × tol — pinned or not —
+    over that plus the work the others dissipate (0: none; 1: friction only creates energy).
     """
     th = np.empty((1, chist.shape[1]))
     tf = np.empty((1, cflag.shape[1]), np.int8)
     changes = 0
     opened_closed = 0
-    reversed_slip = 0
+    work_created = 0.0
+    work_dissipated = 0.0
     fn_change = 0.0
     ga = np.empty(6)
     gb = np.empty(6)
@@ -845,13 +847,16 @@ def evaluate_contacts(
                 # same whichever way the contact slides: the state stands.
                 sgn = 1.0 if code == SLIDE_POS else -1.0
                 plastic = ds - (sgn * cw[c, CW_FF] / k_shear - chist[c, CH_UE])
+                if sgn * plastic > 0.0:
+                    work_dissipated += cw[c, CW_FF] * sgn * plastic
                 if sgn * plastic < -tol and cw[c, CW_FF] > penalty * tol:
                     new = LOCKED
                     if sgn * plastic < -rev_tol * tol:
                         # Its friction force pushes the slip instead of resisting it: accepting
-                        # this solve would create energy −F_f |slip| (issue 22); counted even
-                        # when the contact is pinned below, so the step is not accepted so.
-                        reversed_slip += 1
+                        # this solve would create energy F_f |slip| (issue 22); counted even
+                        # when the contact is pinned below (the caller weighs it against the
+                        # friction work of the other sliding contacts).
+                        work_created -= cw[c, CW_FF] * sgn * plastic
             if new == code and code != OPEN:
                 band = max(abs(fn), penalty * tol)
                 rel = penalty * model_err / band
@@ -877,7 +882,10 @@ def evaluate_contacts(
             if (new == OPEN) != (code == OPEN):
                 opened_closed += 1
         cs[c, CS_CODE] = new
-    return changes, fn_change, opened_closed, reversed_slip
+    created = 0.0
+    if work_created > 0.0:
+        created = work_created / (work_created + work_dissipated)
+    return changes, fn_change, opened_closed, created
 
 
 @njit(cache=True)

@@ -47,9 +47,13 @@ MAX_CUTS = 12
 #: change between iterations (0.1 %: the friction force of a block sliding at φ ≈ θ is the
 #: small difference of two large forces, a looser band shows as a ~0.5 % error in its slip).
 FN_TOLERANCE = 1e-3
-#: A solve whose sliding contact's plastic slip runs against its friction force by more than
-#: this many open–close tolerances is refused (its friction would create energy; issue 22).
+#: A sliding contact whose plastic slip runs against its friction force by more than this many
+#: open–close tolerances creates energy F_f |slip| (issue 22); a solve in which such contacts
+#: create more than REVERSED_WORK_FRACTION of the friction work (created + dissipated by the
+#: sliding contacts) is refused (Δt cut). Measured on the undamped jointed slope (DDA, 1 s):
+#: refusing every reversal costs 4 × the steps; see docs/architecture.md.
 REVERSED_SLIP_TOL = 10.0
+REVERSED_WORK_FRACTION = 1e-2
 #: Default largest step (s) when the scene gives no dt.
 DEFAULT_DT_MAX = 0.01
 #: Runaway overlap: a contact penetration beyond this fraction of the smaller block's size √area
@@ -258,4 +262,5 @@ def config(model, settings, det_tol, cell) -> np.ndarray:
     speed = KE_FLOOR_SPEED * np.sqrt(b.area[free]) / settings["dt_max"]
     cfg[S.C_KE_FLOOR] = 0.5 * float(np.sum(b.mass[free] * speed * speed))
     cfg[S.C_REV_TOL] = REVERSED_SLIP_TOL
+    cfg[S.C_REV_FRAC] = REVERSED_WORK_FRACTION
     return cfg

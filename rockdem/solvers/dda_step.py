@@ -182,8 +182,9 @@ N_ACC = 25
     C_WATER,
     C_GAMMA_W,
     C_REV_TOL,
-) = range(29)
-N_CFG = 29
+    C_REV_FRAC,
+) = range(30)
+N_CFG = 30
 
 
 @njit(cache=True)
@@ -796,11 +797,12 @@ def run_chunk(
         if not converged:
             isim[I_PHASE] = PH_ASSEMBLE
             continue
-        if n_rev > 0:
-            # A sliding contact whose slip runs against its friction force (kept so by the
-            # pinning rules, a 2-cycle break or the cap): the solve creates energy through
-            # friction (issue 22: a resting post thrown off its base). Not accepted: Δt is cut
-            # as for an open–close failure; with the cuts spent the run stops.
+        if n_rev > cfg[C_REV_FRAC]:
+            # Sliding contacts whose slip runs against their friction force (kept so by the
+            # pinning rules, a 2-cycle break or the cap) create more than a sliver of the
+            # friction work (issue 22: a resting post thrown off its base, 93 % created). Not
+            # accepted: Δt is cut as for an open–close failure; with the cuts spent the run
+            # stops.
             isim[I_OCI_CUTS] += 1
             isim[I_REVERSED] += 1
             if _cut(sim, isim, cfg):
