@@ -82,6 +82,25 @@ def _print_summary(s: dict) -> None:
             print(f"    {note}")
 
 
+def _print_staged(s: dict) -> None:
+    """One line per stage of a staged run (rockdem.stages), then the analysis total."""
+    print(
+        f"{s['scene']}: {s['status']}: {s['stages_run']} of {s['n_stages']} stages, "
+        f"t = {s['time']:.6g} s in all, {s['steps']} steps ({s['wall_time_s']:.2f} s wall)"
+    )
+    for r in s["stages"]:
+        eq = r.get("equilibrium_reached")
+        what = {True: "equilibrium", False: "NOT at equilibrium"}.get(eq, r["status"])
+        if r["status"] == "unstable":
+            what = "unstable"
+        removed = f", removed {len(r['removed'])} blocks" if r["removed"] else ""
+        print(
+            f"  stage {r['index']} '{r['name']}' ({r['solve']}): {what} at t = {r['time']:.6g} s, "
+            f"{r['steps']} steps, unbalanced ratio {r['unbalanced_ratio']:.3g}{removed}; "
+            f"accuracy: {r['accuracy']} -> {r['folder']}/"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rockdem`` console script; returns the exit code."""
     args = _parser().parse_args(argv)
@@ -127,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 3
     if not args.quiet:
-        _print_summary(s)
+        (_print_staged if s.get("staged") else _print_summary)(s)
         print(f"  outputs in {out}/")
     return 0
 

@@ -395,14 +395,18 @@ class _Judge:
         return (np.hypot(d[:, 0], d[:, 1]) + self.radius * np.abs(d[:, 2])) / self.size
 
 
-def _run_trial(model, table_settle, table_trial, judge, cfg: FosSettings, window, factor):
-    """Settle, weaken, and judge one trial; returns a :class:`Trial`."""
+def _run_trial(
+    model, table_settle, table_trial, judge, cfg: FosSettings, window, factor, make=None
+):
+    """Settle, weaken, and judge one trial; returns a :class:`Trial`. ``make(model)`` builds
+    the solver (default: from the initial configuration; staged scenes: from the final
+    stage's state, rockdem.stages.solver_factory)."""
     from rockdem.solvers import make_solver
     from rockdem.solvers.dem_kernels import OK
 
     w0 = wallclock.perf_counter()
     model.params[:] = table_settle
-    solver = make_solver(model)
+    solver = (make or make_solver)(model)
     ir = _ratio_index(solver.method)
 
     def advance() -> str | None:
@@ -533,8 +537,35 @@ def factor_of_safety(
             f"not {method!r}"
         )
     chosen = _reducible(scene, joints)
+    make = None
+    staged_notes = []
+    if scene.stages:
+        # A staged scene: the trials start from the state at the end of the last stage, with
+        # that stage's model (blocks removed, joints, water, bolts as they are then).
+        from rockdem.stages import final_state, solver_factory
+
+        if method != "dem":
+            raise FosError(
+                f"{scene.source or 'scene'}: a staged scene ([[stage]]) is run by the DEM; "
+                f"strength reduction of its final state needs solver 'dem', not {method!r}"
+            )
+        staged = final_state(scene)
+        last = staged.stages[-1].summary["stage"]
+        if staged.status == "unstable":
+            raise FosError(
+                f"{scene.source or 'scene'}: the stages did not complete, so there is no final "
+                f"state to reduce: {staged.summary['message']}"
+            )
+        make_model, make = solver_factory(staged)
+        staged_notes.append(
+            f"staged scene: trials start from the state at the end of stage {last['index']} "
+            f"'{last['name']}' (t = {staged.summary['time']:.4g} s of analysis, "
+            f"{staged.summary['steps']} steps, at rest: velocities dropped)"
+        )
+        scene = staged.final_scene
     trial, notes = trial_scene(scene, method, cfg)
-    model = build_model(trial)
+    notes = staged_notes + notes
+    model = build_model(trial) if make is None else make_model(trial)
     judge = _Judge(model)
     if len(judge.free) == 0:
         raise FosError(f"{scene.source or 'scene'}: no free block; nothing can fail")
@@ -555,6 +586,7 @@ def factor_of_safety(
             cfg,
             window,
             f,
+            make,
         )
         trials.append(t)
         if echo is not None:

@@ -84,6 +84,13 @@ def _world_outline(blocks, pos) -> np.ndarray:
     return out
 
 
+def displacement_origin(solver) -> np.ndarray:
+    """Positions (n_blocks, 2) the displacement outputs count from: ``solver.pos0`` (the start),
+    or a staged solver's ``displacement_origin`` (rockdem.stages: the analysis start or the
+    last stage that reset displacements)."""
+    return getattr(solver, "displacement_origin", solver.pos0)
+
+
 def _solver_outline(solver) -> np.ndarray:
     """The solver's current block outlines, (n_outline, 2): its own ``world_outline()`` when it
     has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
@@ -137,7 +144,7 @@ class _Frames:
         b = solver.model.blocks
         k = len(self.entries)
         name = f"blocks_{k:04d}.vtu"
-        disp = solver.pos[:, :2] - solver.pos0
+        disp = solver.pos[:, :2] - displacement_origin(solver)
         cells = {
             "block_id": np.arange(b.n_blocks),
             "kind": b.kind.astype(np.int64),
@@ -211,7 +218,9 @@ class _Schedule:
         return {"pause_step": self.next_step, "pause_wall": self.next_wall}
 
 
-def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = False) -> Result:
+def run(
+    scene: Scene, out=None, progress: bool | None = None, resume: bool = False, *, start=None
+) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
     Parameters
@@ -229,10 +238,18 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
         those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
 
+    start : optional
+        One stage of a staged analysis (internal, :mod:`rockdem.stages`): ``start.build()``
+        gives the model and the solver (started from the previous stage's state),
+        ``start.fingerprint`` ties the checkpoint to the stages so far, ``start.summary()`` is
+        added to the summary as ``stage``, and ``start.finish(solver)`` is called at the end.
+        A scene with ``[[stage]]`` tables is run by :func:`rockdem.stages.run_stages`.
+
     Returns
     -------
     Result
         ``status`` is ``completed``, ``equilibrium`` (quasi-static mode) or ``unstable``.
+        For a staged scene, a :class:`rockdem.stages.StagedResult`.
 
     Raises
     ------
@@ -249,11 +266,18 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         write_checkpoint,
     )
 
+    if start is None and getattr(scene, "stages", None):
+        from rockdem.stages import run_stages
+
+        return run_stages(scene, out=out, progress=progress, resume=resume)
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-    model = build_model(scene)
-    solver = make_solver(model)
+    if start is None:
+        model = build_model(scene)
+        solver = make_solver(model)
+    else:
+        model, solver = start.build()
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -267,7 +291,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
 
         if resume:
             # Read and check before touching anything in the folder.
-            fingerprint = scene_fingerprint(scene)
+            fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
             ckpt = read_checkpoint(Path(out) / CHECKPOINT_FILE)
             check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
         folder = prepare_output_dir(out, keep=resume)
@@ -275,7 +299,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             (folder / HISTORY_PARTIAL).unlink(missing_ok=True)
     checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
     if checkpoints_on and fingerprint is None:
-        fingerprint = scene_fingerprint(scene)
+        fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
     duration = scene.solver.duration
     interval = cfg_out.interval or duration / 100.0
     frame_interval = cfg_out.frame_interval or max(interval, duration / 50.0)
@@ -439,6 +463,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         },
         "warnings": model.warnings,
     }
+    if start is not None:
+        summary["stage"] = start.summary()
     summary["accuracy"] = assess_accuracy(summary)
     contact_updates = summary.get("contact_updates", 0)
     execution = {
@@ -463,7 +489,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             b = model.blocks
             x0 = np.zeros_like(solver.pos)
             x0[:, :2] = solver.pos0
-            disp = np.hypot(*(solver.pos[:, :2] - solver.pos0).T)
+            disp = np.hypot(*(solver.pos[:, :2] - displacement_origin(solver)).T)
             plot_blocks(
                 folder / "figure.png",
                 _world_outline(b, x0),
@@ -481,6 +507,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             atomic_write_text(folder / "bonds.csv", bond_csv)
         summary["wall_time_s"] = wallclock.perf_counter() - wall0
         write_summary_json(folder / "summary.json", summary)
+    if start is not None:
+        start.finish(solver)
     return Result(
         history=history,
         summary=summary,

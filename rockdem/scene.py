@@ -1089,6 +1089,8 @@ class Scene:
     water: Water | None = None
     bolts: list[Bolt] = field(default_factory=list)
     seismic: Seismic | None = None
+    #: ``[[stage]]`` tables (rockdem.scene_stages.Stage), run in order by rockdem.stages.
+    stages: list = field(default_factory=list)
 
     def validate(self) -> Scene:
         """Check types, names, cross references and output counts; return self."""
@@ -1185,6 +1187,10 @@ class Scene:
         _validate_rbsm_tables(self, materials)
         _validate_slope_loads(self)
         _check_output_counts(self.solver.duration, self.output)
+        if self.stages:
+            from rockdem.scene_stages import validate_stages
+
+            validate_stages(self)
 
 
 def _validate_slope_loads(scene: Scene) -> None:

@@ -56,8 +56,15 @@ def test_case_runs_quick_form(path, tmp_path):
     scene.solver.duration = 0.05
     scene.output.interval = 0.01
     scene.output.figure = False
+    for stage in scene.stages:  # a staged case: every stage 0.05 s, in its own folder
+        stage.duration, stage.output = 0.05, {}
     result = rockdem.run(scene, out=tmp_path)
     assert result.status in ("completed", "equilibrium")
+    if scene.stages:
+        top = json.loads((tmp_path / "summary.json").read_text())
+        assert top["stages_run"] == len(scene.stages)
+        tmp_path = tmp_path / top["stages"][-1]["folder"]  # the last stage's run folder
+        result = result.stages[-1]
     assert (tmp_path / "history.csv").exists()
     assert (tmp_path / "frames" / "series.pvd").exists()
     summary = json.loads((tmp_path / "summary.json").read_text())

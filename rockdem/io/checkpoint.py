@@ -82,7 +82,11 @@ FORMAT = "rockdem-checkpoint"
 FORMAT_VERSION = 1
 
 # Scene attributes left out of the fingerprint (see the module docstring).
-_UNHASHED = {("Scene", "source"), ("Output", "checkpoint"), ("Output", "figure")}
+# ``stages`` is hashed by rockdem.stages itself, per stage (the stages up to that one), so a
+# scene without stages keeps its fingerprint.
+_UNHASHED = {
+    ("Scene", "source"), ("Output", "checkpoint"), ("Output", "figure"), ("Scene", "stages"),
+}  # fmt: skip
 # Scene attribute -> how the scene file spells the table (for messages).
 _TABLE_NAMES = {
     "scene": "[scene]",
@@ -94,6 +98,7 @@ _TABLE_NAMES = {
     "contact": "[contact]",
     "solver": "[solver]",
     "output": "[output]",
+    "stages": "[[stage]]",
 }
 
 

@@ -32,7 +32,9 @@ from rockdem.scene import (
     with_source,
 )
 
-_ARRAY_TABLES = {"material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt"}
+_ARRAY_TABLES = {
+    "material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt", "stage",
+}  # fmt: skip
 _TABLES = {"scene", "domain", "contact", "solver", "output", "water", "seismic"}
 
 
@@ -107,7 +109,28 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
             _from_table(Bolt, t, _named("bolt", t, k)) for k, t in enumerate(data.get("bolt", []))
         ],
         seismic=_from_table(Seismic, data["seismic"], "[seismic]") if "seismic" in data else None,
+        stages=_stages(data.get("stage", []), source),
     )
+
+
+def _stages(tables: list, source: str | None) -> list:
+    """``[[stage]]`` tables (rockdem.scene_stages), motion records relative to the scene file."""
+    if not tables:
+        return []
+    from rockdem.scene_stages import stage_from_table
+
+    out = []
+    for k, t in enumerate(tables):
+        motion = t.get("motion")
+        if isinstance(motion, dict):
+            t = {
+                **t,
+                "motion": {
+                    b: _resolve_record({"motion": m}, source)["motion"] for b, m in motion.items()
+                },
+            }
+        out.append(stage_from_table(t, k))
+    return out
 
 
 def _resolve_record(t: dict, source: str | None) -> dict:

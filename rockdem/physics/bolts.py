@@ -176,8 +176,20 @@ class BoltTable:
         return float(np.sum(0.5 * self.par[:, BP_T0] ** 2 / self.par[:, BP_KA]))
 
 
-def _containing_block(point, blocks, where: str, key: str) -> int:
-    """Index of the block whose outline contains ``point`` (world, t = 0)."""
+def _world_outline(blocks, k: int, pos) -> np.ndarray:
+    """World outline of block ``k``: at t = 0 (``pos`` None) or at ``pos`` (n_blocks, 3)."""
+    s, e = blocks.outline_offsets[k], blocks.outline_offsets[k + 1]
+    v = blocks.outline_vertices[s:e]
+    if pos is None:
+        return v + blocks.centroid[k]
+    c, sn = math.cos(pos[k, 2]), math.sin(pos[k, 2])
+    return np.column_stack(
+        [pos[k, 0] + c * v[:, 0] - sn * v[:, 1], pos[k, 1] + sn * v[:, 0] + c * v[:, 1]]
+    )
+
+
+def _containing_block(point, blocks, where: str, key: str, pos=None) -> int:
+    """Index of the block whose outline contains ``point`` (world, at t = 0 or at ``pos``)."""
     from shapely.geometry import Point, Polygon
 
     from rockdem.errors import SceneError
@@ -185,8 +197,7 @@ def _containing_block(point, blocks, where: str, key: str) -> int:
     p = Point(point)
     hits = []
     for k in range(blocks.n_blocks):
-        s, e = blocks.outline_offsets[k], blocks.outline_offsets[k + 1]
-        poly = Polygon(blocks.outline_vertices[s:e] + blocks.centroid[k])
+        poly = Polygon(_world_outline(blocks, k, pos))
         if poly.covers(p):
             hits.append(k)
     if len(hits) != 1:
@@ -206,8 +217,20 @@ def _containing_block(point, blocks, where: str, key: str) -> int:
     return hits[0]
 
 
-def build_bolts(scene, blocks) -> BoltTable:
+def build_bolts(scene, blocks, pos=None, bolts=None) -> BoltTable:
     """Bolt arrays from the scene's ``[[bolt]]`` tables.
+
+    Parameters
+    ----------
+    scene : Scene
+    blocks : Blocks
+    pos : (n_blocks, 3) float64, optional
+        Block positions [x, y, θ] at which the bolts are installed (default: the initial
+        configuration). A staged analysis installs a stage's bolts where the blocks are at the
+        stage's start: the anchors are given in world coordinates at that moment and become
+        material points of their blocks (body frame), unloaded apart from the pretension.
+    bolts : list of Bolt, optional
+        The bolt tables to build (default ``scene.bolts``).
 
     Raises
     ------
@@ -221,11 +244,12 @@ def build_bolts(scene, blocks) -> BoltTable:
 
     index = {name: k for k, name in enumerate(blocks.names)}
     rows, pairs, spacing = [], [], []
-    for bolt in scene.bolts:
+    bolts = scene.bolts if bolts is None else bolts
+    for bolt in bolts:
         where = f"[[bolt]] '{bolt.name}'"
         if bolt.blocks is None:
-            ia = _containing_block(bolt.a, blocks, where, "a")
-            ib = _containing_block(bolt.b, blocks, where, "b")
+            ia = _containing_block(bolt.a, blocks, where, "a", pos)
+            ib = _containing_block(bolt.b, blocks, where, "b", pos)
         else:
             ends = []
             for key, name, point in (("a", bolt.blocks[0], bolt.a), ("b", bolt.blocks[1], bolt.b)):
@@ -237,8 +261,7 @@ def build_bolts(scene, blocks) -> BoltTable:
                         where,
                     )
                 k = index[name]
-                s, e = blocks.outline_offsets[k], blocks.outline_offsets[k + 1]
-                poly = Polygon(blocks.outline_vertices[s:e] + blocks.centroid[k])
+                poly = Polygon(_world_outline(blocks, k, pos))
                 tol = 1e-9 * math.sqrt(blocks.area[k])
                 if poly.distance(Point(point)) > tol:
                     raise SceneError(
@@ -259,8 +282,8 @@ def build_bolts(scene, blocks) -> BoltTable:
         per_m = 1.0 / bolt.spacing
         rows.append(
             [
-                *(a - blocks.centroid[ia]),
-                *(b - blocks.centroid[ib]),
+                *_body_point(a, blocks, ia, pos),
+                *_body_point(b, blocks, ib, pos),
                 bolt.stiffness * per_m,
                 bolt.shear_stiffness * per_m,
                 bolt.yield_force * per_m,
@@ -274,11 +297,21 @@ def build_bolts(scene, blocks) -> BoltTable:
         pairs.append([ia, ib])
         spacing.append(bolt.spacing)
     return BoltTable(
-        names=[b.name for b in scene.bolts],
+        names=[b.name for b in bolts],
         blocks=np.asarray(pairs, np.int64).reshape(-1, 2),
         par=np.asarray(rows, np.float64).reshape(-1, N_BP),
         spacing=np.asarray(spacing, np.float64),
     )
+
+
+def _body_point(point: np.ndarray, blocks, k: int, pos) -> np.ndarray:
+    """Body-frame coordinates (relative to the centroid, initial orientation) of a world point
+    of block ``k``: x_body = R(−θ) (x − c), at t = 0 when ``pos`` is None (θ = 0)."""
+    if pos is None:
+        return point - blocks.centroid[k]
+    dx, dy = point[0] - pos[k, 0], point[1] - pos[k, 1]
+    c, sn = math.cos(pos[k, 2]), math.sin(pos[k, 2])
+    return np.array([c * dx + sn * dy, -sn * dx + c * dy])
 
 
 def bolt_eigen_bound(table: BoltTable, blocks) -> np.ndarray:

@@ -148,8 +148,12 @@ N_DIAG = 2
     C_KINETIC0,
     C_KE_FACTOR,
     C_KE_FLOOR,
-) = range(14)
-N_CFG = 14
+    C_BORN_FAILED0,
+) = range(15)
+N_CFG = 15
+# C_BORN_FAILED0: failed flag of contacts new at step 0 — 0 at the start of a run (contacts
+# present at the start are intact), 1 at the start of a later stage of a staged analysis
+# (rockdem.stages: the contacts present then are carried over, any other one has just formed).
 
 
 @njit(cache=True)
@@ -679,7 +683,7 @@ def run_chunk(
         if nc > nint.shape[0]:
             isim[I_NEEDED] = nc
             return CONTACT_OVERFLOW, swapped
-        born_failed = 0 if isim[I_STEP] == 0 else 1
+        born_failed = np.int64(cfg[C_BORN_FAILED0]) if isim[I_STEP] == 0 else 1
         # History goes into the new arrays; the previous ones stay untouched this step, so a
         # failed step can fall back on them.
         carry_history(isim[I_NCONT], cint, chist, cflag, nc, nint, nhist, nflag, born_failed)
