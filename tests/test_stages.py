@@ -322,7 +322,7 @@ def test_staged_example_through_the_cli(tmp_path, capsys):
     """The shipped example: three folders, each a complete run folder; the stages chain (each
     starts where the previous ended, the toe is gone from stage 2 on); the base follows the
     record in stage time; the top-level summary lists the stages."""
-    path = _quick_example(tmp_path)
+    path = _quick_example(tmp_path, quake=0.25)
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 0
     printed = capsys.readouterr().out
@@ -391,11 +391,11 @@ def test_sigkill_in_stage_2_then_resume_is_byte_identical(tmp_path):
     """`rockdem run` of the three-stage example killed (SIGKILL) inside stage 2, then
     `--resume`d: every stage's history.csv, frames, summary (apart from execution fields) and
     final state, and the top-level summary, are those of the uninterrupted run, byte for
-    byte. (Stage 2 is made a 0.8 s damped dynamic stage so the kill lands inside it.)"""
+    byte. (Stage 2 is made a 0.6 s damped dynamic stage so the kill lands inside it.)"""
     path = _quick_example(
         tmp_path,
-        stage2='solve = "dynamic"\nduration = 0.8\ndamping = {kind = "local", factor = 0.8}',
-        quake=0.2,
+        stage2='solve = "dynamic"\nduration = 0.6\ndamping = {kind = "local", factor = 0.8}',
+        quake=0.05,
     )
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     assert main(["run", str(path), "--out", str(ref), "--no-progress", "--quiet"]) == 0
@@ -445,7 +445,7 @@ def test_python_api_interrupt_and_resume(tmp_path, monkeypatch):
     resume of a finished staged run rewrites the same outputs."""
     import rockdem.io.checkpoint as ck
 
-    path = _quick_example(tmp_path, quake=0.1)
+    path = _quick_example(tmp_path, quake=0.05)
     sc = rockdem.load_scene(path)
     ref = rockdem.run(sc, out=tmp_path / "ref")
     assert isinstance(ref, rockdem.stages.StagedResult) and len(ref.stages) == 3
@@ -473,19 +473,34 @@ def test_python_api_interrupt_and_resume(tmp_path, monkeypatch):
     _compare_staged(tmp_path / "ref", tmp_path / "cut")
 
 
+_TWO_SHORT = """
+[[stage]]
+name = "first"
+solve = "dynamic"
+duration = 0.02
+[[stage]]
+name = "second"
+solve = "dynamic"
+duration = 0.02
+[stage.joint.j]
+friction = 35.0
+"""
+
+
 def test_resume_refuses_an_edited_stage_naming_it(tmp_path, capsys):
-    path = _quick_example(tmp_path, quake=0.05)
+    text = _incline(stages=_TWO_SHORT).replace('"none"', "{ every_steps = 100 }")
+    path, _ = _scene(text, tmp_path)
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--no-progress", "--quiet"]) == 0
-    path.write_text(path.read_text().replace('remove = ["toe*"]', 'remove = ["toe1"]'))
+    path.write_text(text.replace("friction = 35.0", "friction = 36.0"))
     assert main(["run", str(path), "--out", str(out), "--no-progress", "--resume"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("error:") and "different scene" in err
-    assert "[[stage]] 'excavate-toe' remove[0]: \"toe*\" -> \"toe1\"" in err
+    assert err.startswith("error:") and "different scene" in err and str(path) in err
+    assert "[[stage]] 'second' joint j friction: 35.0 -> 36.0" in err
 
 
 def test_new_run_clears_the_stage_folders_of_an_earlier_run(tmp_path):
-    path = _quick_example(tmp_path, quake=0.05)
+    path, _ = _scene(_incline(stages=_TWO_SHORT), tmp_path)
     out = tmp_path / "out"
     (out / "stage-7-old" / "frames").mkdir(parents=True)
     (out / "stage-7-old" / "summary.json").write_text("{}")
