@@ -41,12 +41,15 @@ from rockdem.scene import (  # noqa: E402
     Solver,
     Water,
 )
+from rockdem.scene_stages import Stage  # noqa: E402
 
 
 def run(scene, out=None, progress=None, resume=False):
     """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`.
 
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``).
+    A scene with ``[[stage]]`` tables runs stage by stage (:func:`rockdem.stages.run_stages`)
+    and returns a :class:`rockdem.stages.StagedResult`.
     """
     from rockdem.runner import run as _run
 
@@ -81,6 +84,7 @@ __all__ = [
     "Seismic",
     "Solver",
     "SolverError",
+    "Stage",
     "UnstableRunError",
     "Water",
     "factor_of_safety",
