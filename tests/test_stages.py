@@ -617,3 +617,25 @@ def test_fos_of_the_final_stage_state(tmp_path):
     assert any("stage 2 'excavated'" in n for n in r.notes)
     with pytest.raises(RockdemError, match="needs solver 'dem'"):
         rockdem.factor_of_safety(path, joints=["plane"], solver="dda")
+
+
+def test_stages_built_in_python(tmp_path):
+    """The same stages built with rockdem.Stage objects: validated by the same code, run by
+    rockdem.run; a stage lowering φ below the slope angle sets the resting block sliding."""
+    _, sc = _scene(_incline(), tmp_path)
+    sc.stages = [
+        rockdem.Stage(name="settle", solve="equilibrium"),
+        rockdem.Stage(
+            name="weaken", solve="dynamic", duration=0.1, joint={"j": {"friction": 20.0}}
+        ),
+    ]
+    r = rockdem.run(sc)
+    assert [x.summary["stage"]["name"] for x in r.stages] == ["settle", "weaken"]
+    speed = np.hypot(r.history["block"]["vx"], r.history["block"]["vy"])
+    a = G * (0.5 - math.cos(math.radians(30.0)) * math.tan(math.radians(20.0)))
+    assert speed[-1] == pytest.approx(a * 0.1, rel=0.02)
+    with pytest.raises(SceneError, match="key 'solve' = 'static'"):
+        rockdem.Stage(name="x", solve="static")
+    sc.stages.append(rockdem.Stage(name="x", solve="dynamic", joint={"nope": {"friction": 1.0}}))
+    with pytest.raises(SceneError, match=r"\[stage.joint.nope\] names no defined joint"):
+        rockdem.run(sc)
