@@ -51,7 +51,7 @@ from rockdem.solvers.state_reader import StateReader
 #: (one Python call per chunk: negligible overhead, and a pause is at most this late).
 CHUNK_SECONDS = 0.2
 #: Layout version of checkpoint_state(); restore_state() refuses other versions.
-STATE_VERSION = 2  # 2: water, bolt and bond state added
+STATE_VERSION = 3  # 2: water, bolt and bond state added; 3: cfg[C_BORN_FAILED0] (stages)
 # State arrays whose shapes are fixed by the model (restored in place).
 _FIXED_ARRAYS = (
     "pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg", "lacc",
