@@ -487,8 +487,10 @@ def run(
             from rockdem.viz.figures import plot_blocks
 
             b = model.blocks
-            x0 = np.zeros_like(solver.pos)
-            x0[:, :2] = solver.pos0
+            x0 = getattr(solver, "start_pos", None)  # a later stage: where it started
+            if x0 is None:
+                x0 = np.zeros_like(solver.pos)
+                x0[:, :2] = solver.pos0
             disp = np.hypot(*(solver.pos[:, :2] - displacement_origin(solver)).T)
             plot_blocks(
                 folder / "figure.png",

@@ -408,6 +408,7 @@ class StagedDemSolver(DemSolver):
         self.analysis_t0 = 0.0
         self.layout = layout
         self._kinetic0_pending = False
+        self.start_pos = None  # the first stage starts in the initial configuration
         if prev is not None:
             self._take(prev, prev_layout, reset_displacements)
 
@@ -426,6 +427,7 @@ class StagedDemSolver(DemSolver):
         )
         self.isim[K.I_REBUILD] = 1
         self.pos0[:] = self.pos[:, :2]  # potential energy of this stage from its start
+        self.start_pos = self.pos.copy()  # the figure's "start" outlines
         self.displacement_origin = (
             self.pos[:, :2].copy() if reset else np.asarray(prev["stage_disp_origin"])[rows].copy()
         )
@@ -531,6 +533,9 @@ class StagedDemSolver(DemSolver):
             {
                 "stage_block_names": np.array(self.model.blocks.names, dtype=str),
                 "stage_pos0": self.pos0.copy(),
+                "stage_start_pos": (
+                    self.start_pos if self.start_pos is not None else np.zeros((0, 3))
+                ).copy(),
                 "stage_disp_origin": self.displacement_origin.copy(),
                 "stage_t0": float(self.analysis_t0),
                 "stage_bolt_names": np.array(bolts.names if bolts else [], dtype=str),
@@ -550,6 +555,8 @@ class StagedDemSolver(DemSolver):
             raise SolverError("checkpoint state is of another stage (its blocks differ)")
         self._kinetic0_pending = False  # a checkpoint is taken after a step
         self.pos0[:] = np.asarray(state["stage_pos0"])
+        start = np.asarray(state["stage_start_pos"])
+        self.start_pos = start.copy() if len(start) else None
         self.displacement_origin = np.asarray(state["stage_disp_origin"]).copy()
         self.analysis_t0 = float(state["stage_t0"])
 
