@@ -1,16 +1,21 @@
 """Command line.
 
-``rockdem run SCENE.toml [--out DIR] [--resume]``
+``rockdem run SCENE.toml [--out DIR] [--resume] [--allow-large]``
     Run a scene. Exit codes: 0 success (status completed or equilibrium), 2 input error (one
     line starting with ``error:`` naming the file, key or block), 3 the run became unstable
     (the message says what happened; outputs up to the last good state are written).
 ``rockdem fos SCENE.toml [--out DIR] [--joints NAME ...] [--solver dem|dda] [--tolerance F]``
+    (the options may also come before the scene: ``rockdem fos --joints plane SCENE.toml``).
     Factor of safety by strength reduction (:mod:`rockdem.fos`): prints the factor with its
     bracket and the trial table, writes ``fos.json`` and ``fos.png``. Exit 0 with a factor,
     2 input error, 4 no factor found in the search range (stable or unstable throughout).
 ``rockdem validate [--full] [--only NAME ...]``
     Run the validation suite (:mod:`rockdem.validate`) and print one table; exit 1 if a row
     fails.
+
+The first command after installing or changing rockdem compiles numba's kernels (about 1-2 min
+on one core); a line on stderr says so (:mod:`rockdem._compile_notice`), later runs load them
+from the cache.
 """
 
 from __future__ import annotations
@@ -36,16 +41,25 @@ def _parser() -> argparse.ArgumentParser:
         help="continue from the checkpoint in the output folder (same scene and version); "
         "without it, a previous run's outputs in the folder are replaced",
     )
+    r.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="run even if the predicted time steps (> 1e8) or domain blocks (> 200 000) exceed "
+        "the limits (rockdem.limits)",
+    )
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     f = sub.add_parser("fos", help="factor of safety by strength reduction")
-    f.add_argument("scene", help="scene file (.toml)")
+    # nargs="?": `--joints NAME ...` is greedy and would take a scene given after it; main()
+    # takes the scene back from the end of the list (see _scene_after_joints).
+    f.add_argument("scene", nargs="?", help="scene file (.toml), before or after the options")
     f.add_argument("--out", help="output folder (default: out/<scene file stem>_fos)")
     f.add_argument(
         "--joints",
         nargs="+",
         metavar="NAME",
-        help="[[joint]] names whose strength is reduced (default: all joints)",
+        action="extend",
+        help="[[joint]] names whose strength is reduced (default: all joints); may be repeated",
     )
     f.add_argument("--solver", choices=("dem", "dda"), help="default: the scene's [solver] method")
     f.add_argument(
@@ -60,21 +74,48 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
     v.add_argument("--only", nargs="+", metavar="NAME", help="run only these suites (see --list)")
     v.add_argument("--list", action="store_true", help="list the suites and exit")
+    p.subcommand_parsers = {"run": r, "fos": f, "validate": v}  # for errors after parsing
     return p
 
 
 def _print_summary(s: dict) -> None:
-    e = s["energy"]
+    """Print the summary of a run; every solver's own fields (RBSM has no time step bound, no
+    contact overlaps and no energy residual, only the work balance of its bonds)."""
     print(
         f"{s['scene']}: {s['status']} at t = {s['time']:.6g} s after {s['steps']} steps "
-        f"({s['wall_time_s']:.2f} s wall)\n"
-        f"  dt = {s['dt']:.3g} s  dt/dt_crit = {s['dt_ratio']:.3g}  blocks = {s['n_blocks']}  "
-        f"max contacts = {s['max_contacts']}\n"
-        f"  max overlap / block size = {s['max_overlap_to_size']:.3g}  "
-        f"max overlap / contact length = {s['max_overlap_to_length']:.3g}\n"
-        f"  energy residual = {e['residual']:.4g} J/m ({e['relative_residual']:.3g} of the "
-        f"largest term)"
+        f"({s['wall_time_s']:.2f} s wall)"
     )
+    line = []
+    if s.get("dt") is not None:
+        line.append(f"dt = {s['dt']:.3g} s")
+    if s.get("dt_ratio") is not None:
+        line.append(f"dt/dt_crit = {s['dt_ratio']:.3g}")
+    line.append(f"blocks = {s['n_blocks']}")
+    if "max_contacts" in s:
+        line.append(f"max contacts = {s['max_contacts']}")
+    if "n_bonds" in s and "bonds_intact" in s:
+        line.append(
+            f"bonds = {s['n_bonds']} ({s['bonds_intact']} intact, "
+            f"{s.get('bonds_partly_broken', 0)} partly broken, {s.get('bonds_broken', 0)} broken)"
+        )
+    print("  " + "  ".join(line))
+    if "max_overlap_to_size" in s and "max_overlap_to_length" in s:
+        print(
+            f"  max overlap / block size = {s['max_overlap_to_size']:.3g}  "
+            f"max overlap / contact length = {s['max_overlap_to_length']:.3g}"
+        )
+    e = s.get("energy") or {}
+    if "residual" in e and "relative_residual" in e:
+        print(
+            f"  energy residual = {e['residual']:.4g} J/m ({e['relative_residual']:.3g} of the "
+            "largest term)"
+        )
+    elif "external_work" in e:
+        print(
+            f"  external work = {e['external_work']:.4g} J/m, elastic energy = "
+            f"{e.get('elastic', float('nan')):.4g} J/m, dissipated = "
+            f"{e.get('dissipated', float('nan')):.4g} J/m"
+        )
     acc = s.get("accuracy")
     if acc:
         print(f"  accuracy: {acc['verdict']}")
@@ -82,9 +123,37 @@ def _print_summary(s: dict) -> None:
             print(f"    {note}")
 
 
+def _scene_after_joints(parser: argparse.ArgumentParser, args) -> None:
+    """``rockdem fos --joints a b SCENE``: argparse gives SCENE to ``--joints`` (greedy
+    ``nargs="+"``); take it back when no scene was given and the last name is a scene file
+    (ends in .toml or is an existing file)."""
+    if args.scene is None and args.joints:
+        last = args.joints[-1]
+        if last.lower().endswith(".toml") or Path(last).is_file():
+            args.scene = args.joints.pop()
+            if not args.joints:
+                parser.error("argument --joints: expected at least one joint NAME before the scene")
+    if args.scene is None:
+        parser.error("the following arguments are required: scene")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rockdem`` console script; returns the exit code."""
-    args = _parser().parse_args(argv)
+    from rockdem._compile_notice import CompileNotice
+
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command == "fos":
+        _scene_after_joints(parser.subcommand_parsers["fos"], args)
+    # The first run after installing (or changing) rockdem compiles the kernels for a minute
+    # or two: say so rather than being silent.
+    if getattr(args, "quiet", False):
+        return _main(args)
+    with CompileNotice():
+        return _main(args)
+
+
+def _main(args) -> int:
     if args.version:
         from rockdem import __version__
 
@@ -112,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
                 out=out,
                 progress=False if args.no_progress else None,
                 resume=args.resume,
+                allow_large=args.allow_large,
             )
     except RockdemError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -33,7 +33,7 @@ import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import RockdemError
+from rockdem.errors import RockdemError, SceneError
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -211,7 +211,13 @@ class _Schedule:
         return {"pause_step": self.next_step, "pause_wall": self.next_wall}
 
 
-def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = False) -> Result:
+def run(
+    scene: Scene,
+    out=None,
+    progress: bool | None = None,
+    resume: bool = False,
+    allow_large: bool = False,
+) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
     Parameters
@@ -228,6 +234,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         Continue from ``out/checkpoint.npz`` (which must have been written for this scene by
         this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
         those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
+    allow_large : bool, default False
+        Run even if the predicted number of time steps or of domain blocks exceeds the limits
+        of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
     Returns
     -------
@@ -252,8 +261,17 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-    model = build_model(scene)
-    solver = make_solver(model)
+    from rockdem.limits import check_blocks, check_steps
+    from rockdem.scene import with_source
+
+    try:
+        check_blocks(scene, allow_large)
+        model = build_model(scene)
+        solver = make_solver(model)
+        if solver.method in ("dem", "dda"):
+            check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
+    except SceneError as err:
+        raise with_source(err, scene.source) from None
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -362,7 +380,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     if ckpt is None:
         record(0.0, True, True)
 
-    from rockdem.io.progress import Progress
+    from rockdem.io.progress import UPDATE_EVERY_S, Progress
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
@@ -370,14 +388,21 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         with Progress(duration, enabled=progress) as bar:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
-                if checkpoints_on:
-                    status = solver.advance(t_next, **schedule.pause_kwargs())
-                else:
-                    status = solver.advance(t_next)
+                pause = schedule.pause_kwargs() if checkpoints_on else {}
+                if bar.active:
+                    # Pause at a chunk boundary every UPDATE_EVERY_S of wall time to move the
+                    # bar on simulated time, not only at output events (a pause changes no
+                    # result: the solvers' chunk boundaries are not part of the state).
+                    wall = wallclock.perf_counter() + UPDATE_EVERY_S
+                    pw = pause.get("pause_wall")
+                    pause = {**pause, "pause_wall": wall if pw is None else min(pw, wall)}
+                status = solver.advance(t_next, **pause)
                 if status == K.PAUSED:
                     status = K.OK
-                    checkpoint(k_next)
-                    schedule.reset(solver.steps)
+                    bar.update(solver.time)
+                    if checkpoints_on and schedule.due(solver.steps):
+                        checkpoint(k_next)
+                        schedule.reset(solver.steps)
                     continue
                 if status != K.OK:
                     # Unstable or equilibrium: the solver holds the last good state; record it
@@ -408,6 +433,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             appender.close()
         raise
 
+    # A run that reached its last output event ends at that time exactly (the history's last
+    # row says so too); the solver's own clock is a sum of steps (e.g. 1.999999999999919 s).
+    t_end = float(events[-1]) if status == K.OK and k_next >= len(events) else solver.time
     history = History(
         time=np.asarray(times),
         names=names,
@@ -421,7 +449,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(status, "unstable"),
         "message": message,
-        "time": solver.time,
+        "time": t_end,
         "duration": duration,
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
@@ -471,7 +499,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 _solver_outline(solver),
                 b.outline_offsets,
                 disp,
-                title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                title=f"{scene.scene.name}: t = {t_end:.4g} s ({summary['status']})",
                 fixed=b.kind == 1,
             )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None

@@ -1,13 +1,14 @@
 """``rockdem validate``: run the validation suite and print one table.
 
 The suite is the set of scripts in the repository's ``validation/`` folder (each also runs on
-its own: ``python validation/NAME.py [--quick]``). ``rockdem validate`` imports each script,
-calls its row builder in the quick form (``--full``: the long form) and prints every row in one
-table — suite: case, expected, obtained, unit, error, tolerance, pass (the scripts' own extra
-columns are left to the scripts) — followed by the verdict. Exit code 0 when every gating row
-passes, 1 when a row fails or a suite raises (the exception is reported as a failing row), 2
-when the validation folder is missing (rockdem installed without its repository) or a suite
-name is unknown.
+its own: ``python validation/NAME.py [--quick]``); an installed rockdem carries a copy of them
+(``rockdem/_data/validation``, made by setup.py), so the command needs no checkout.
+``rockdem validate`` imports each script, calls its row builder in the quick form (``--full``:
+the long form) and prints every row in one table — suite: case, expected, obtained, unit,
+error, tolerance, pass (the scripts' own extra columns are left to the scripts) — followed by
+the verdict. Exit code 0 when every gating row passes, 1 when a row fails or a suite raises
+(the exception is reported as a failing row), 2 when the validation folder is missing or a
+suite name is unknown.
 
 Rows with ``gate = False`` (diagnostics) and info rows (no tolerance, e.g. a skipped row) are
 printed but never fail the run; see validation/common.py.
@@ -26,16 +27,17 @@ from pathlib import Path
 
 def find_validation_dir() -> Path:
     """The folder of the validation scripts: ``$ROCKDEM_VALIDATION_DIR`` if set, else the
-    ``validation/`` folder beside the package (editable install or source checkout), else
-    ``./validation`` (a regular install run from the repository's root). The scripts are not
-    part of the installed package; the first candidate is returned when none exists, for the
-    error message."""
+    ``validation/`` folder beside the package (editable install or source checkout), else the
+    copy shipped inside the installed package (``rockdem/_data/validation``, with the cases the
+    scripts read in ``rockdem/_data/cases``; see setup.py). The first candidate is returned
+    when none exists, for the error message."""
     import os
 
+    package = Path(__file__).resolve().parent
     candidates = []
     if os.environ.get("ROCKDEM_VALIDATION_DIR"):
         candidates.append(Path(os.environ["ROCKDEM_VALIDATION_DIR"]))
-    candidates += [Path(__file__).resolve().parents[1] / "validation", Path.cwd() / "validation"]
+    candidates += [package.parent / "validation", package / "_data" / "validation"]
     for folder in candidates:
         if (folder / "common.py").is_file():
             return folder.resolve()
@@ -147,9 +149,9 @@ def main(full: bool = False, only=None, list_only: bool = False) -> int:
         return 0
     if not VALIDATION_DIR.is_dir():
         print(
-            f"error: the validation scripts were not found (looked for {VALIDATION_DIR} and "
-            "./validation); run rockdem validate from the repository's root or set "
-            "ROCKDEM_VALIDATION_DIR",
+            f"error: the validation scripts were not found (looked for {VALIDATION_DIR}, the "
+            "validation/ folder beside the package and the copy shipped in it); reinstall "
+            "rockdem or set ROCKDEM_VALIDATION_DIR to a checkout's validation/ folder",
             file=sys.stderr,
         )
         return 2

@@ -231,42 +231,81 @@ RESTART_CASES = [
 ]
 
 
+#: When the subprocess is killed: "early" right after its first checkpoint (taken by wall time,
+#: 0.3 s in, so that the next one is 0.3 s away and the kill lands before it), "late" at an
+#: arbitrary moment after its third (step-count schedule of the case).
+KILL_MOMENTS = ["early", "late"]
+
+
+@pytest.mark.parametrize("moment", KILL_MOMENTS)
 @pytest.mark.parametrize("make_case", RESTART_CASES)
-def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case):
-    """Restart equivalence: `rockdem run` killed with SIGKILL at an arbitrary moment after its
-    first checkpoint, then `--resume`d, gives the same history.csv, frames, summary (apart from
-    execution fields) and final state as the uninterrupted run, bit for bit."""
+def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case, moment):
+    """Restart equivalence: `rockdem run` killed with SIGKILL after its first checkpoint or
+    later, then `--resume`d, gives the same history.csv, frames, summary (apart from execution
+    fields) and final state as the uninterrupted run, bit for bit.
+
+    Deterministic: the subprocess imports the very rockdem this test imported (PYTHONPATH, and
+    a working directory without a ``rockdem/`` folder: ``python -m`` puts the working directory
+    first on sys.path, so from the repository's root ``./rockdem`` would shadow an installed
+    copy, whose kernels numba caches per source path), and the in-process run before it has
+    compiled the kernels, so nothing is compiled against the clock (the subprocess says so on
+    stderr when it compiles, which the test refuses)."""
     path = make_case(tmp_path)
+    if moment == "early":
+        text = path.read_text(encoding="utf-8")
+        text = re.sub(
+            r"checkpoint = \{ every_steps = \d+ \}", "checkpoint = { every_seconds = 0.3 }", text
+        )
+        path.write_text(text, encoding="utf-8")
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     # In process first: also fills the compiled-kernel cache the subprocess loads.
     assert main(["run", str(path), "--out", str(ref), "--no-progress", "--quiet"]) == 0
     env = dict(os.environ, PYTHONPATH=str(Path(rockdem.__file__).parents[1]))
+    work = tmp_path / "cwd"
+    work.mkdir()
     proc = subprocess.Popen(
         [sys.executable, "-m", "rockdem.cli", "run", str(path), "--out", str(killed)],
         env=env,
+        cwd=work,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
+    delay = 0.0
     try:
         deadline = time.monotonic() + 120.0
-        while not (killed / CHECKPOINT_FILE).exists():
+        need = 1 if moment == "early" else 3
+        while True:
+            if (killed / CHECKPOINT_FILE).exists():
+                if (
+                    need == 1
+                    or read_checkpoint(killed / CHECKPOINT_FILE).run["checkpoints"] >= need
+                ):
+                    break
             assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "no checkpoint after 120 s"
-            time.sleep(0.01)
-        delay = random.uniform(0.0, 0.4)  # an arbitrary moment after the first checkpoint
-        time.sleep(delay)
+            assert time.monotonic() < deadline, f"no checkpoint {need} after 120 s"
+            time.sleep(0.0005)
+        if moment == "late":
+            delay = random.uniform(0.0, 0.2)  # an arbitrary moment after the third checkpoint
+            time.sleep(delay)
         assert proc.poll() is None, "the run finished before the kill: make the case longer"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
+        err = proc.stderr.read().decode()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
         proc.stderr.close()
     assert proc.returncode == -signal.SIGKILL
+    assert "compiling kernels" not in err, f"the subprocess compiled the kernels: {err}"
     at_kill = read_checkpoint(killed / CHECKPOINT_FILE)
-    where = f"killed {delay:.3f} s after the first checkpoint, at step {at_kill.solver['isim'][0]}"
+    where = (
+        f"killed {moment} ({delay:.3f} s after checkpoint {at_kill.run['checkpoints']}), at "
+        f"step {at_kill.solver['isim'][0]}"
+    )
     assert not at_kill.run["finished"], where
+    if moment == "early":
+        assert at_kill.run["checkpoints"] == 1, where
     assert (killed / HISTORY_PARTIAL).exists() and not (killed / "history.csv").exists()
     assert main(["run", str(path), "--out", str(killed), "--no-progress", "--resume"]) == 0
     try:

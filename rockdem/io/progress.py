@@ -17,6 +17,14 @@ _BAR_FORMAT = "{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} s [{ela
 # Without a known total (total_time == 0) tqdm cannot give a fraction.
 _BAR_FORMAT_NO_TOTAL = "{desc}: t = {n:.4g} s [{elapsed}]"
 
+#: Terminal width (columns) below which the bar is left out and only the figures are printed:
+#: tqdm given a width of 0 (a terminal that reports no size) trims every line to nothing.
+_MIN_COLUMNS = 20
+
+#: Wall seconds between two bar updates requested from inside a solver's chunk loop (see
+#: rockdem.runner: the solver pauses at a chunk boundary, the bar is updated, the run goes on).
+UPDATE_EVERY_S = 0.5
+
 
 class Progress:
     """Progress bar over simulated time, wrapping :class:`tqdm.tqdm`.
@@ -69,6 +77,16 @@ class Progress:
                 dynamic_ncols=True,
                 bar_format=_BAR_FORMAT if total > 0 else _BAR_FORMAT_NO_TOTAL,
             )
+            # tqdm replaces any dynamic_ncols it is given by its own reader, whose width 0
+            # (a terminal reporting no size) becomes -1 and trims every line to nothing.
+            self._bar.dynamic_ncols = _columns
+            self._bar.ncols, self._bar.nrows = _columns(sys.stderr)
+
+    @property
+    def active(self) -> bool:
+        """True when a bar may be shown (enabled and not closed): only then does the runner ask
+        the solver to pause for updates between output events."""
+        return self._bar is not None
 
     def update(self, time: float) -> None:
         """Advance the bar to simulated time `time`.
@@ -109,6 +127,18 @@ class Progress:
         # Close also on an exception, so the traceback starts on a fresh line instead of
         # being written over the bar; the exception itself propagates.
         self.close()
+
+
+def _columns(stream) -> tuple[int | None, int | None]:
+    """(columns, rows) for tqdm's ``dynamic_ncols``, read at every refresh: the terminal's
+    width minus one, or 0 — tqdm's "figures only, no bar" — when the terminal is narrower than
+    :data:`_MIN_COLUMNS` or reports a width of 0 (tqdm would trim every line to nothing)."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+        cols, rows = size.columns, size.lines
+    except (AttributeError, ValueError, OSError):
+        cols, rows = int(os.environ.get("COLUMNS", "80") or 80), None
+    return (cols - 1 if cols >= _MIN_COLUMNS else 0), rows
 
 
 def _isatty(stream: object) -> bool:

@@ -87,10 +87,53 @@ def _write_mesh(path: str | os.PathLike, mesh: Any, empty: bool) -> None:
     try:
         # The temporary name ends in ".tmp", so the format must be given explicitly.
         meshio.write(tmp, mesh, file_format="vtu", compression=None if empty else "zlib")
+        if sum(len(c.data) for c in mesh.cells) == 0:
+            _one_empty_cell(tmp)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     commit_temporary(tmp, target)
+
+
+#: VTK_POLY_VERTEX: a set of points; with no points, the cell of a frame that has none.
+_VTK_POLY_VERTEX = 2
+
+
+def _b64(a: np.ndarray) -> str:
+    """VTU inline binary (header_type UInt32, uncompressed): byte count, then the bytes."""
+    import base64
+
+    raw = np.ascontiguousarray(a).tobytes()
+    return base64.b64encode(np.uint32(len(raw)).tobytes() + raw).decode("ascii")
+
+
+def _one_empty_cell(vtu: pathlib.Path) -> None:
+    """Make a VTU file with zero cells (as meshio writes it) readable by ``meshio.read``.
+
+    meshio 5.3's reader fails on a piece with no cells (``IndexError`` on the empty ``types``
+    array) and needs a ``<Cells>`` element in every piece, so a frame without contacts (or
+    bonds) could not be read back. The piece gets one ``VTK_POLY_VERTEX`` cell with no points —
+    an empty point set, valid VTK that draws nothing; meshio skips that cell type, so it reads
+    the file as zero points and zero cells with the (empty) point data arrays. Cell data
+    arrays, which would need one value for that cell, are left out of such a frame.
+    """
+    tree = ET.parse(vtu)
+    piece = tree.getroot().find("UnstructuredGrid/Piece")
+    piece.set("NumberOfCells", "1")
+    for child in list(piece):
+        if child.tag == "CellData":
+            piece.remove(child)
+        elif child.tag == "Cells":
+            arrays = {
+                "connectivity": ("Int64", np.zeros(0, np.int64)),
+                "offsets": ("Int64", np.zeros(1, np.int64)),
+                "types": ("UInt8", np.full(1, _VTK_POLY_VERTEX, np.uint8)),
+            }
+            for da in child:
+                vtype, values = arrays[da.get("Name")]
+                da.set("type", vtype)
+                da.text = "\n" + _b64(values) + "\n"
+    tree.write(vtu, encoding="utf-8", xml_declaration=True)
 
 
 def write_polygon_frame(
@@ -196,7 +239,8 @@ def write_point_frame(
     Notes
     -----
     ``meshio.read`` (5.3) cannot read VTU files with zero cells back, although VTK and ParaView
-    can; empty files are therefore written without compression, the simplest valid encoding.
+    can: a frame without points is written uncompressed with one empty ``VTK_POLY_VERTEX``
+    cell, which meshio reads as no points and no cells (see ``_one_empty_cell``).
     """
     import meshio
 

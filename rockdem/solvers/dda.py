@@ -176,6 +176,7 @@ class DdaSolver:
         self.kinetic0 = self._kinetic()
         self.cfg[S.C_KINETIC0] = self.kinetic0
         self.compute_seconds = 0.0
+        self._step_s: float | None = None  # measured wall s per step (advance(), pauses)
         self._check_initial_contacts()
 
     # ------------------------------------------------------------------ allocation
@@ -326,8 +327,11 @@ class DdaSolver:
                 f"{src}[[block]] '{b.names[ia]}'",
             )
 
-    def _grow_contacts(self, needed: int) -> None:
-        self.buf = self.buf.grown(needed, int(self.isim[S.I_NCONT]))
+    def _grow_contacts(self, needed: int, keep: int | None = None) -> None:
+        """Grow both contact buffers to hold ``needed`` rows, keeping the first ``keep`` rows
+        of the current one (default: its valid rows, ``isim[I_NCONT]``)."""
+        keep = int(self.isim[S.I_NCONT]) if keep is None else keep
+        self.buf = self.buf.grown(needed, keep)
         self.new = self.new.grown(needed, 0)
         self._alloc_contact_work(self.buf.capacity)
 
@@ -377,11 +381,15 @@ class DdaSolver:
         b = self.model.blocks
         mo = self.model.motion
         bd = self.bd
+        # Wall cost of one step, measured on the steps of this call (the first chunk is one
+        # step): a guess would put the first checkpoint or progress update minutes late on a
+        # large model, or include the kernels' compilation in the estimate for ever after.
+        t_mark, step_mark = wallclock.perf_counter(), self.steps
         while True:
             limit = -1 if pause_step is None else pause_step
             if pause_wall is not None:
-                per_step = self.compute_seconds / self.steps if self.steps else 1e-3
-                chunk = self.steps + max(1, int(_WALL_CHUNK_S / max(per_step, 1e-7)))
+                n = 1 if self._step_s is None else int(_WALL_CHUNK_S / max(self._step_s, 1e-7))
+                chunk = self.steps + max(1, n)
                 limit = chunk if limit < 0 else min(limit, chunk)
             status, swapped = S.run_chunk(
                 t_target, limit, self.sim, self.isim, self.acc, self.cfg,
@@ -408,6 +416,10 @@ class DdaSolver:
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf
+            if self.steps > step_mark:
+                now = wallclock.perf_counter()
+                self._step_s = (now - t_mark) / (self.steps - step_mark)
+                t_mark, step_mark = now, self.steps
             needed = int(self.isim[S.I_NEEDED])
             if status == S.NEED_SOLVE:
                 self._splu_solve()
@@ -538,7 +550,9 @@ class DdaSolver:
             self.pairs = np.zeros((int(1.5 * npairs) + 16, 2), np.int64)
         self.pairs[:npairs] = pairs
         if nc > self.buf.capacity:
-            self._grow_contacts(nc)
+            # Nothing of the fresh buffer is kept: the checkpoint's rows replace it (isim, now
+            # the checkpoint's, counts more rows than the fresh buffer holds).
+            self._grow_contacts(nc, keep=0)
         for name, a in rows.items():
             getattr(self.buf, name)[:nc] = a
         for name, a in loads.items():
