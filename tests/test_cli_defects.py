@@ -197,7 +197,12 @@ def test_progress_moves_between_output_events(tmp_path, monkeypatch, method):
     import rockdem.io.progress as P
 
     monkeypatch.delenv("CI", raising=False)
-    monkeypatch.setattr(P, "UPDATE_EVERY_S", 0.0)  # pause after every chunk
+    import rockdem.solvers.dda as dda
+    import rockdem.solvers.dem as dem
+
+    monkeypatch.setattr(P, "UPDATE_EVERY_S", 0.0)  # pause after every chunk...
+    monkeypatch.setattr(dem, "CHUNK_SECONDS", 0.0)  # ... of 16 DEM steps
+    monkeypatch.setattr(dda, "_WALL_CHUNK_S", 0.0)  # ... of one DDA step
     seen = []
     monkeypatch.setattr(P.Progress, "update", lambda self, t: seen.append(float(t)))
     case = "sliding_block" if method == "dem" else "v1_incline_dda"
@@ -334,7 +339,7 @@ def test_limits_can_be_overridden():
     check_steps(2.0, 2.0 / MAX_STEPS, "dem")  # at the limit: runs
 
 
-def test_dda_first_wall_chunk_is_one_step(tmp_path):
+def test_dda_first_wall_chunk_is_one_step(tmp_path, monkeypatch):
     """DDA assumed 1 ms per step before measuring: the first deadline-watching chunk was 200
     steps (minutes on a 2 500-block model). It is now one step, then measured."""
     from rockdem.model import build_model
@@ -344,34 +349,64 @@ def test_dda_first_wall_chunk_is_one_step(tmp_path):
     model = build_model(rockdem.load_scene(_short("v1_incline_dda", tmp_path, 0.05)))
     make_solver(model).advance(0.01)  # compiled (or loaded from the cache) before timing
     s = make_solver(model)
+    import rockdem.solvers.dda as dda
+
     assert s.advance(0.05, pause_wall=time.perf_counter()) == PAUSED
-    assert s.steps == 1
+    assert s.steps == 1 and s._step_s > 0.0
+    # the next chunk is sized from the measured step: 20 steps' worth of wall time
+    monkeypatch.setattr(dda, "_WALL_CHUNK_S", 20.0 * s._step_s)
     assert s.advance(0.05, pause_wall=time.perf_counter()) == PAUSED
-    assert 1 < s.steps < 0.05 / s.dt  # measured chunk: more than one step, not the whole run
+    assert s.steps == 21
 
 
 # ------------------------------------------------------------------ 19.2: DDA early resume
-def test_dda_restores_a_checkpoint_with_more_contacts_than_a_fresh_buffer(tmp_path):
-    """restore_state copied the checkpoint's contact count into isim before growing the
-    buffers, then copied that many rows out of the smaller fresh buffer (ValueError). A
-    checkpoint taken early (step 100) must resume bit for bit."""
-    from test_reliability import _dda_restart_case
+def _settling_grid() -> rockdem.Scene:
+    """A 4 m x 4 m domain cut by two sets (10° and 100°, 1 m) on a fixed base, under DDA: the
+    26 pieces settle into 205 contacts by step 100, more than a fresh solver's buffer (172)."""
+    joint = {"law": "coulomb", "kn": 1e10, "ks": 1e10, "friction": 30.0}
+    return rockdem.scene_from_dict(
+        {
+            "scene": {"name": "grid", "gravity": [0.0, -9.81]},
+            "material": [{"name": "rock", "density": 2600.0, "young": 1e10, "poisson": 0.25}],
+            "joint": [{"name": "j", **joint}, {"name": "d", "between": ["rock", "rock"], **joint}],
+            "block": [
+                {
+                    "name": "base",
+                    "material": "rock",
+                    "fixed": True,
+                    "vertices": [[-1.0, -1.0], [5.0, -1.0], [5.0, 0.0], [-1.0, 0.0]],
+                }
+            ],
+            "domain": {"material": "rock", "vertices": [[0, 0], [4, 0], [4, 4], [0, 4]]},
+            "jointset": [
+                {"joint": "j", "angle": 10.0, "spacing": 1.0, "origin": [0.0, 0.0]},
+                {"joint": "j", "angle": 100.0, "spacing": 1.0, "origin": [0.0, 0.0]},
+            ],
+            "solver": {"method": "dda", "duration": 3.0},
+        }
+    )
 
+
+def test_dda_restores_a_checkpoint_with_more_contacts_than_a_fresh_buffer():
+    """restore_state copied the checkpoint's contact count into isim before growing the
+    buffers, then copied that many rows out of the smaller fresh buffer (ValueError: could not
+    broadcast (172,7) into (205,7)). A checkpoint taken early (step 100) must resume bit for
+    bit."""
     from rockdem.model import build_model
     from rockdem.solvers import make_solver
     from rockdem.solvers.dda_step import PAUSED
 
-    model = build_model(rockdem.load_scene(_dda_restart_case(tmp_path)))
-    t_end = 0.3
+    model = build_model(_settling_grid())
     a = make_solver(model)
     fresh_capacity = a.buf.capacity
-    assert a.advance(t_end, pause_step=100) == PAUSED and a.steps == 100
+    assert a.advance(3.0, pause_step=100) == PAUSED and a.steps == 100
     state = a.checkpoint_state()
     assert len(state["cint"]) > fresh_capacity  # the path that failed
     b = make_solver(model)
     b.restore_state(state)
-    assert a.advance(t_end) == 0 and b.advance(t_end) == 0
-    assert np.array_equal(a.bs, b.bs) and a.steps == b.steps
+    assert a.advance(3.0, pause_step=300) == PAUSED
+    assert b.advance(3.0, pause_step=300) == PAUSED
+    assert np.array_equal(a.bs, b.bs) and a.time == b.time
 
 
 # ------------------------------------------------------------------ 19.11: shipped validation

@@ -212,7 +212,8 @@ def _self_intersection_message(v: np.ndarray, orig: np.ndarray, reason: str, sca
     e1, e2 = (int(orig[k]) for k in pair)
     return (
         f"polygon is self-intersecting (edges {e1} and {e2} {verb} near {_fmt_point(p)}); "
-        "vertices must form a simple ring"
+        "edges count from 0: edge k runs from vertex k (counted from 0 in the list as written) "
+        "to the next vertex; vertices must form a simple ring"
     )
 
 

@@ -7,7 +7,7 @@ implicitly each step with penalty contacts and open–close iteration. Python ru
 of steps (:func:`rockdem.solvers.dda_step.run_chunk`), never per step or contact — except with
 ``linear_solver = "splu"``, where each iteration's system goes to scipy's SuperLU.
 
-Formulation: ../shared/design/DDA.md; modules: dda_blocks (block submatrices, exact-rotation
+Formulation: docs/design/DDA.md; modules: dda_blocks (block submatrices, exact-rotation
 update), dda_contacts (contact springs, friction, open–close states), dda_linalg (skyline
 Cholesky, block-Jacobi CG, COO), dda_step (the time loop), dda_setup (settings and arrays).
 """
