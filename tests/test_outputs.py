@@ -338,13 +338,17 @@ def test_point_frame_round_trip_and_empty(tmp_path):
 
     empty = tmp_path / "contacts_empty.vtu"
     write_point_frame(empty, np.zeros((0, 2)), {"force": np.zeros((0, 2))})
-    # meshio 5.3 cannot read zero-cell VTU files back; check the XML structure VTK expects.
+    # meshio 5.3 cannot read zero-cell VTU files back: an empty frame holds one empty
+    # VTK_POLY_VERTEX cell (valid VTK, draws nothing), which meshio skips.
     root = ET.parse(empty).getroot()
     assert root.get("type") == "UnstructuredGrid"
     piece = root.find("UnstructuredGrid/Piece")
-    assert piece.get("NumberOfPoints") == "0" and piece.get("NumberOfCells") == "0"
+    assert piece.get("NumberOfPoints") == "0" and piece.get("NumberOfCells") == "1"
     names = {d.get("Name") for d in piece.iter("DataArray")}
     assert {"Points", "connectivity", "offsets", "types", "force"} <= names
+    mesh = meshio.read(empty)
+    assert mesh.points.shape == (0, 3) and mesh.point_data["force"].shape == (0, 3)
+    assert sum(len(c.data) for c in mesh.cells) == 0
 
 
 def test_pvd_lists_entries(tmp_path):

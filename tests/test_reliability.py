@@ -237,9 +237,29 @@ RESTART_CASES = [
 KILL_MOMENTS = ["early", "late"]
 
 
+@pytest.fixture(scope="module")
+def restart_reference(tmp_path_factory):
+    """The uninterrupted run of a restart case, made once per case for both kill moments (the
+    checkpoint schedule changes no output)."""
+    done = {}
+
+    def get(make_case) -> tuple[Path, Path]:
+        """(scene file, reference output folder)"""
+        if make_case not in done:
+            folder = tmp_path_factory.mktemp("restart_ref")
+            path = make_case(folder)
+            ref = folder / "ref"
+            # In process first: also fills the compiled-kernel cache the subprocess loads.
+            assert main(["run", str(path), "--out", str(ref), "--no-progress", "--quiet"]) == 0
+            done[make_case] = (path, ref)
+        return done[make_case]
+
+    return get
+
+
 @pytest.mark.parametrize("moment", KILL_MOMENTS)
 @pytest.mark.parametrize("make_case", RESTART_CASES)
-def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case, moment):
+def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case, moment, restart_reference):
     """Restart equivalence: `rockdem run` killed with SIGKILL after its first checkpoint or
     later, then `--resume`d, gives the same history.csv, frames, summary (apart from execution
     fields) and final state as the uninterrupted run, bit for bit.
@@ -250,18 +270,28 @@ def test_sigkill_then_resume_is_bit_for_bit(tmp_path, make_case, moment):
     copy, whose kernels numba caches per source path), and the in-process run before it has
     compiled the kernels, so nothing is compiled against the clock (the subprocess says so on
     stderr when it compiles, which the test refuses)."""
-    path = make_case(tmp_path)
+    # The reference's scene file (summary.json names it); the early kill checkpoints by wall
+    # time instead, which the scene check of --resume and every output ignore.
+    path, ref = restart_reference(make_case)
+    killed = tmp_path / "killed"
+    original = path.read_text(encoding="utf-8")
     if moment == "early":
-        text = path.read_text(encoding="utf-8")
         text = re.sub(
-            r"checkpoint = \{ every_steps = \d+ \}", "checkpoint = { every_seconds = 0.3 }", text
+            r"checkpoint = \{ every_steps = \d+ \}",
+            "checkpoint = { every_seconds = 0.3 }",
+            original,
         )
+        assert text != original
         path.write_text(text, encoding="utf-8")
-    ref, killed = tmp_path / "ref", tmp_path / "killed"
-    # In process first: also fills the compiled-kernel cache the subprocess loads.
-    assert main(["run", str(path), "--out", str(ref), "--no-progress", "--quiet"]) == 0
+    try:
+        _kill_resume_and_compare(path, ref, killed, moment)
+    finally:
+        path.write_text(original, encoding="utf-8")
+
+
+def _kill_resume_and_compare(path: Path, ref: Path, killed: Path, moment: str) -> None:
     env = dict(os.environ, PYTHONPATH=str(Path(rockdem.__file__).parents[1]))
-    work = tmp_path / "cwd"
+    work = killed.parent / "cwd"
     work.mkdir()
     proc = subprocess.Popen(
         [sys.executable, "-m", "rockdem.cli", "run", str(path), "--out", str(killed)],
