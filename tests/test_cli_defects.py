@@ -439,3 +439,21 @@ def test_the_build_ships_the_validation_scripts_and_cases(tmp_path):
         cwd=tmp_path, env=env, check=True, capture_output=True, text=True,
     ).stdout.strip()  # fmt: skip
     assert Path(found) == (data / "validation").resolve()
+
+
+# ------------------------------------------------------------------ 19.12: verdict counts
+def test_a_row_with_a_numpy_value_outside_tolerance_is_counted(monkeypatch, capsys):
+    """The verdict counted `passed is False`; with a numpy obtained value `passed` was a
+    numpy.bool_, so such a row printed (FAIL) but was not counted (7 diagnostics reported for
+    8 printed) — and a gating row would not have failed the run."""
+
+    def rows(m, full):
+        return [
+            m.Check("gating", 1.0, np.float64(1.5), 0.01),
+            m.Check("diagnostic", 0.0, np.float64(3.0), 0.2, "max", gate=False),
+        ]
+
+    monkeypatch.setattr(validate, "SUITES", {"fake": ("common", "stand-in", rows)})
+    assert main(["validate"]) == 1
+    out = capsys.readouterr().out
+    assert "0/1 gating rows within tolerance; 1 diagnostic row(s) outside" in out

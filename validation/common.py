@@ -87,9 +87,11 @@ class Check:
             return None
         if not math.isfinite(self.obtained):
             return False
+        # bool(): with a numpy obtained value the comparison is a numpy.bool_, and the counts
+        # below test `passed is False` (a failing row would have been counted as passing).
         if self.kind == "max":
-            return abs(self.obtained) < self.tolerance
-        return abs(self.error) <= self.tolerance
+            return bool(abs(self.obtained) < self.tolerance)
+        return bool(abs(self.error) <= self.tolerance)
 
     @property
     def status(self) -> str:
