@@ -147,10 +147,19 @@ def main(argv: list[str] | None = None) -> int:
         _scene_after_joints(parser.subcommand_parsers["fos"], args)
     # The first run after installing (or changing) rockdem compiles the kernels for a minute
     # or two: say so rather than being silent.
-    if getattr(args, "quiet", False):
-        return _main(args)
-    with CompileNotice():
-        return _main(args)
+    try:
+        if getattr(args, "quiet", False):
+            return _main(args)
+        with CompileNotice():
+            return _main(args)
+    except BrokenPipeError:
+        # The reader of our output went away (`rockdem validate --list | head`): not an error
+        # worth a traceback. Point stdout at devnull so the interpreter's final flush is quiet.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 def _main(args) -> int:

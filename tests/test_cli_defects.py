@@ -457,3 +457,19 @@ def test_a_row_with_a_numpy_value_outside_tolerance_is_counted(monkeypatch, caps
     assert main(["validate"]) == 1
     out = capsys.readouterr().out
     assert "0/1 gating rows within tolerance; 1 diagnostic row(s) outside" in out
+
+
+def test_a_closed_pipe_is_not_a_traceback(tmp_path):
+    """`rockdem validate --list | head -1`: the reader goes away before the output is written
+    (here: the pipe is closed before the command has even imported rockdem)."""
+    env = dict(os.environ, PYTHONPATH=str(Path(rockdem.__file__).parents[1]))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rockdem.cli", "validate", "--list"],
+        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    proc.stderr.close()
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    assert proc.returncode == 1
