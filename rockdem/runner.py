@@ -33,7 +33,7 @@ import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import RockdemError
+from rockdem.errors import RockdemError, SceneError
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -219,7 +219,13 @@ class _Schedule:
 
 
 def run(
-    scene: Scene, out=None, progress: bool | None = None, resume: bool = False, *, start=None
+    scene: Scene,
+    out=None,
+    progress: bool | None = None,
+    resume: bool = False,
+    allow_large: bool = False,
+    *,
+    start=None,
 ) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
@@ -237,6 +243,9 @@ def run(
         Continue from ``out/checkpoint.npz`` (which must have been written for this scene by
         this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
         those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
+    allow_large : bool, default False
+        Run even if the predicted number of time steps or of domain blocks exceeds the limits
+        of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
     start : optional
         One stage of a staged analysis (internal, :mod:`rockdem.stages`): ``start.build()``
@@ -269,15 +278,24 @@ def run(
     if start is None and getattr(scene, "stages", None):
         from rockdem.stages import run_stages
 
-        return run_stages(scene, out=out, progress=progress, resume=resume)
+        return run_stages(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-    if start is None:
-        model = build_model(scene)
-        solver = make_solver(model)
-    else:
-        model, solver = start.build()
+    from rockdem.limits import check_blocks, check_steps
+    from rockdem.scene import with_source
+
+    try:
+        check_blocks(scene, allow_large)
+        if start is None:
+            model = build_model(scene)
+            solver = make_solver(model)
+        else:
+            model, solver = start.build()
+        if solver.method in ("dem", "dda"):
+            check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
+    except SceneError as err:
+        raise with_source(err, scene.source) from None
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -386,7 +404,7 @@ def run(
     if ckpt is None:
         record(0.0, True, True)
 
-    from rockdem.io.progress import Progress
+    from rockdem.io.progress import UPDATE_EVERY_S, Progress
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
@@ -394,14 +412,21 @@ def run(
         with Progress(duration, enabled=progress) as bar:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
-                if checkpoints_on:
-                    status = solver.advance(t_next, **schedule.pause_kwargs())
-                else:
-                    status = solver.advance(t_next)
+                pause = schedule.pause_kwargs() if checkpoints_on else {}
+                if bar.active:
+                    # Pause at a chunk boundary every UPDATE_EVERY_S of wall time to move the
+                    # bar on simulated time, not only at output events (a pause changes no
+                    # result: the solvers' chunk boundaries are not part of the state).
+                    wall = wallclock.perf_counter() + UPDATE_EVERY_S
+                    pw = pause.get("pause_wall")
+                    pause = {**pause, "pause_wall": wall if pw is None else min(pw, wall)}
+                status = solver.advance(t_next, **pause)
                 if status == K.PAUSED:
                     status = K.OK
-                    checkpoint(k_next)
-                    schedule.reset(solver.steps)
+                    bar.update(solver.time)
+                    if checkpoints_on and schedule.due(solver.steps):
+                        checkpoint(k_next)
+                        schedule.reset(solver.steps)
                     continue
                 if status != K.OK:
                     # Unstable or equilibrium: the solver holds the last good state; record it
@@ -432,6 +457,9 @@ def run(
             appender.close()
         raise
 
+    # A run that reached its last output event ends at that time exactly (the history's last
+    # row says so too); the solver's own clock is a sum of steps (e.g. 1.999999999999919 s).
+    t_end = float(events[-1]) if status == K.OK and k_next >= len(events) else solver.time
     history = History(
         time=np.asarray(times),
         names=names,
@@ -445,7 +473,7 @@ def run(
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(status, "unstable"),
         "message": message,
-        "time": solver.time,
+        "time": t_end,
         "duration": duration,
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
@@ -499,7 +527,7 @@ def run(
                 _solver_outline(solver),
                 b.outline_offsets,
                 disp,
-                title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                title=f"{scene.scene.name}: t = {t_end:.4g} s ({summary['status']})",
                 fixed=b.kind == 1,
             )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None

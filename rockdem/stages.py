@@ -651,7 +651,9 @@ def _clean(folder: Path, planned: set[str]) -> None:
                 rmdir(d)
 
 
-def run_stages(scene: Scene, out=None, progress=None, resume: bool = False) -> StagedResult:
+def run_stages(
+    scene: Scene, out=None, progress=None, resume: bool = False, allow_large: bool = False
+) -> StagedResult:
     """Run a staged scene (see the module docstring); what :func:`rockdem.run` does for a scene
     with ``[[stage]]`` tables.
 
@@ -705,7 +707,10 @@ def run_stages(scene: Scene, out=None, progress=None, resume: bool = False) -> S
             path = sub / CHECKPOINT_FILE
             if path.exists() and not bool(read_checkpoint(path).run.get("finished")):
                 resumed_from = k + 1
-        result = run_one(scenes[k], out=sub, progress=progress, resume=again, start=start)
+        result = run_one(
+            scenes[k], out=sub, progress=progress, resume=again, allow_large=allow_large,
+            start=start,
+        )  # fmt: skip
         results.append(result)
         starts.append(start)
         prev, prev_layout = start.final_state, start.layout
