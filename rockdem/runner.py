@@ -33,7 +33,7 @@ import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import RockdemError
+from rockdem.errors import RockdemError, SceneError
 from rockdem.loading import load_sources
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
@@ -83,6 +83,13 @@ def _world_outline(blocks, pos) -> np.ndarray:
         out[s:e, 0] = pos[b, 0] + c * v[:, 0] - sn * v[:, 1]
         out[s:e, 1] = pos[b, 1] + sn * v[:, 0] + c * v[:, 1]
     return out
+
+
+def displacement_origin(solver) -> np.ndarray:
+    """Positions (n_blocks, 2) the displacement outputs count from: ``solver.pos0`` (the start),
+    or a staged solver's ``displacement_origin`` (rockdem.stages: the analysis start or the
+    last stage that reset displacements)."""
+    return getattr(solver, "displacement_origin", solver.pos0)
 
 
 def _solver_outline(solver) -> np.ndarray:
@@ -138,7 +145,7 @@ class _Frames:
         b = solver.model.blocks
         k = len(self.entries)
         name = f"blocks_{k:04d}.vtu"
-        disp = solver.pos[:, :2] - solver.pos0
+        disp = solver.pos[:, :2] - displacement_origin(solver)
         cells = {
             "block_id": np.arange(b.n_blocks),
             "kind": b.kind.astype(np.int64),
@@ -212,7 +219,15 @@ class _Schedule:
         return {"pause_step": self.next_step, "pause_wall": self.next_wall}
 
 
-def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = False) -> Result:
+def run(
+    scene: Scene,
+    out=None,
+    progress: bool | None = None,
+    resume: bool = False,
+    allow_large: bool = False,
+    *,
+    start=None,
+) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
     Parameters
@@ -229,11 +244,22 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         Continue from ``out/checkpoint.npz`` (which must have been written for this scene by
         this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
         those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
+    allow_large : bool, default False
+        Run even if the predicted number of time steps or of domain blocks exceeds the limits
+        of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
+
+    start : optional
+        One stage of a staged analysis (internal, :mod:`rockdem.stages`): ``start.build()``
+        gives the model and the solver (started from the previous stage's state),
+        ``start.fingerprint`` ties the checkpoint to the stages so far, ``start.summary()`` is
+        added to the summary as ``stage``, and ``start.finish(solver)`` is called at the end.
+        A scene with ``[[stage]]`` tables is run by :func:`rockdem.stages.run_stages`.
 
     Returns
     -------
     Result
         ``status`` is ``completed``, ``equilibrium`` (quasi-static mode) or ``unstable``.
+        For a staged scene, a :class:`rockdem.stages.StagedResult`.
 
     Raises
     ------
@@ -250,11 +276,27 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         write_checkpoint,
     )
 
+    if start is None and getattr(scene, "stages", None):
+        from rockdem.stages import run_stages
+
+        return run_stages(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-    model = build_model(scene)
-    solver = make_solver(model)
+    from rockdem.limits import check_blocks, check_steps
+    from rockdem.scene import with_source
+
+    try:
+        check_blocks(scene, allow_large)
+        if start is None:
+            model = build_model(scene)
+            solver = make_solver(model)
+        else:
+            model, solver = start.build()
+        if solver.method in ("dem", "dda"):
+            check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
+    except SceneError as err:
+        raise with_source(err, scene.source) from None
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -268,7 +310,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
 
         if resume:
             # Read and check before touching anything in the folder.
-            fingerprint = scene_fingerprint(scene)
+            fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
             ckpt = read_checkpoint(Path(out) / CHECKPOINT_FILE)
             check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
         folder = prepare_output_dir(out, keep=resume)
@@ -276,7 +318,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             (folder / HISTORY_PARTIAL).unlink(missing_ok=True)
     checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
     if checkpoints_on and fingerprint is None:
-        fingerprint = scene_fingerprint(scene)
+        fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
     duration = scene.solver.duration
     interval = cfg_out.interval or duration / 100.0
     frame_interval = cfg_out.frame_interval or max(interval, duration / 50.0)
@@ -363,7 +405,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     if ckpt is None:
         record(0.0, True, True)
 
-    from rockdem.io.progress import Progress
+    from rockdem.io.progress import UPDATE_EVERY_S, Progress
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
@@ -371,14 +413,21 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         with Progress(duration, enabled=progress) as bar:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
-                if checkpoints_on:
-                    status = solver.advance(t_next, **schedule.pause_kwargs())
-                else:
-                    status = solver.advance(t_next)
+                pause = schedule.pause_kwargs() if checkpoints_on else {}
+                if bar.active:
+                    # Pause at a chunk boundary every UPDATE_EVERY_S of wall time to move the
+                    # bar on simulated time, not only at output events (a pause changes no
+                    # result: the solvers' chunk boundaries are not part of the state).
+                    wall = wallclock.perf_counter() + UPDATE_EVERY_S
+                    pw = pause.get("pause_wall")
+                    pause = {**pause, "pause_wall": wall if pw is None else min(pw, wall)}
+                status = solver.advance(t_next, **pause)
                 if status == K.PAUSED:
                     status = K.OK
-                    checkpoint(k_next)
-                    schedule.reset(solver.steps)
+                    bar.update(solver.time)
+                    if checkpoints_on and schedule.due(solver.steps):
+                        checkpoint(k_next)
+                        schedule.reset(solver.steps)
                     continue
                 if status != K.OK:
                     # Unstable or equilibrium: the solver holds the last good state; record it
@@ -409,6 +458,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             appender.close()
         raise
 
+    # A run that reached its last output event ends at that time exactly (the history's last
+    # row says so too); the solver's own clock is a sum of steps (e.g. 1.999999999999919 s).
+    t_end = float(events[-1]) if status == K.OK and k_next >= len(events) else solver.time
     history = History(
         time=np.asarray(times),
         names=names,
@@ -422,7 +474,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(status, "unstable"),
         "message": message,
-        "time": solver.time,
+        "time": t_end,
         "duration": duration,
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
@@ -441,6 +493,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         },
         "warnings": model.warnings,
     }
+    if start is not None:
+        summary["stage"] = start.summary()
     summary["accuracy"] = assess_accuracy(summary)
     contact_updates = summary.get("contact_updates", 0)
     execution = {
@@ -463,9 +517,11 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             from rockdem.viz.figures import plot_blocks
 
             b = model.blocks
-            x0 = np.zeros_like(solver.pos)
-            x0[:, :2] = solver.pos0
-            disp = np.hypot(*(solver.pos[:, :2] - solver.pos0).T)
+            x0 = getattr(solver, "start_pos", None)  # a later stage: where it started
+            if x0 is None:
+                x0 = np.zeros_like(solver.pos)
+                x0[:, :2] = solver.pos0
+            disp = np.hypot(*(solver.pos[:, :2] - displacement_origin(solver)).T)
             plot_blocks(
                 folder / "figure.png",
                 _world_outline(b, x0),
@@ -473,7 +529,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 _solver_outline(solver),
                 b.outline_offsets,
                 disp,
-                title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                title=f"{scene.scene.name}: t = {t_end:.4g} s ({summary['status']})",
                 fixed=b.kind == 1,
             )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None
@@ -483,6 +539,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             atomic_write_text(folder / "bonds.csv", bond_csv)
         summary["wall_time_s"] = wallclock.perf_counter() - wall0
         write_summary_json(folder / "summary.json", summary)
+    if start is not None:
+        start.finish(solver)
     return Result(
         history=history,
         summary=summary,
