@@ -30,6 +30,30 @@ max overlap / contact len.  1e-2       1e-1      overlap comparable with the con
 Δt / Δt_crit (DEM)          1          1         above the bound the explicit scheme may diverge
 =========================== ========== ========= ==================================================
 
+Chatter (DEM; ``summary["chatter"]``, rockdem.solvers.dem.DemSolver.chatter). The ledger closes
+for a block that rocks and bounces on stiff corner springs — it is all real work within the
+model — so three rates of the run are graded too:
+
+=========================== ========== ========= ==================================================
+indicator                   good ≤     check ≤   reason
+=========================== ========== ========= ==================================================
+flight share of a block     0.01       0.1       share of the steps a block that touched at t = 0
+                                                 spent with no closed contact, counted only for
+                                                 short flights (≥ 10 flights of ≤ 200 steps on
+                                                 average): bouncing at the contact frequency
+contact opening rate        1e-4       1e-3      openings per contact closed at t = 0 per step:
+                                                 a contact that opens and closes every few tens
+                                                 of steps rings at its own frequency
+friction deficit 1 − ratio  0.02       0.1       1 − Σ|τ|L / Σ τ_max L over sliding Coulomb
+                                                 contact-steps (≥ 100): a sliding contact that
+                                                 sticks or lifts part of the time transmits less
+                                                 friction than its capacity
+=========================== ========== ========= ==================================================
+
+The fixed runs (blocks started at equilibrium on consistent face contacts) have no flights, no
+openings and a ratio of 1 to round-off; the undamped as-placed T3 block (2 × 2 m on 35°,
+φ = 30°) is "poor" on all three (docs/architecture.md, "Blocks at rest").
+
 DDA adds: penalty raised during the run (check: the penetration limit was reached), friction
 states left pending at the iteration cap (check); a step that does not converge after all its
 time-step cuts stops the run as unstable (poor). Static RBSM: load steps left without a
@@ -44,6 +68,15 @@ import math
 
 #: (good ≤, check ≤) per indicator.
 RESIDUAL = (1e-3, 1e-2)
+FLIGHT_SHARE = (1e-2, 1e-1)
+OPENING_RATE = (1e-4, 1e-3)
+FRICTION_DEFICIT = (2e-2, 1e-1)
+#: A tracked block's flights count as chatter from this many flights ...
+CHATTER_MIN_FLIGHTS = 10
+#: ... of at most this many steps on average.
+CHATTER_FLIGHT_STEPS = 200
+#: Sliding contact-steps needed before the friction ratio is graded.
+CHATTER_MIN_SLIDING = 100
 OVERLAP_SIZE = (1e-3, 1e-2)
 OVERLAP_LENGTH = (1e-2, 1e-1)
 
@@ -56,6 +89,33 @@ def _grade(value: float, limits: tuple[float, float]) -> str:
     if value <= limits[0]:
         return "good"
     return "check" if value <= limits[1] else "poor"
+
+
+def _grade_chatter(ch: dict, worse) -> None:
+    """Grade the chatter statistics of a DEM run (module doc)."""
+    share = float(ch.get("flight_share", 0.0))
+    worse(
+        _grade(share, FLIGHT_SHARE),
+        f"block '{ch.get('flight_block')}' was in flight {100 * share:.3g} % of the steps in "
+        f"{ch.get('flights')} short flights (good <= {100 * FLIGHT_SHARE[0]:g} %): it bounces "
+        "on its contacts; start from equilibrium ([solver] start) or add normal contact "
+        "damping",
+    )
+    rate = float(ch.get("opening_rate", 0.0))
+    worse(
+        _grade(rate, OPENING_RATE),
+        f"contacts opened {rate:.3g} times per contact per step (good <= {OPENING_RATE[0]:g}): "
+        "they open and close at the contact frequency",
+    )
+    ratio = ch.get("sliding_friction_ratio")
+    if ratio is not None:
+        deficit = 1.0 - float(ratio)
+        worse(
+            _grade(deficit, FRICTION_DEFICIT),
+            f"sliding contacts transmitted {100 * float(ratio):.3g} % of their friction "
+            f"capacity (good >= {100 * (1 - FRICTION_DEFICIT[0]):g} %): they stick or lift "
+            "part of the time while their blocks slide (rocking)",
+        )
 
 
 def assess(summary: dict) -> dict:
@@ -122,6 +182,9 @@ def assess(summary: dict) -> dict:
         ratio = float(summary.get("dt_ratio", 0.0))
         if ratio > 1.0:
             worse("poor", f"dt is {ratio:.3g} x the stability bound dt_crit")
+    chatter = summary.get("chatter")
+    if chatter:
+        _grade_chatter(chatter, worse)
     if summary.get("solver") == "rbsm":
         unconverged = int(summary.get("unconverged_equilibria", 0))
         if unconverged:

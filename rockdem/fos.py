@@ -347,6 +347,7 @@ def trial_scene(scene: Scene, method: str, settings: FosSettings) -> tuple[Scene
     notes = []
     s.solver.method = method
     s.solver.mode = "dynamic"  # the windows below decide; no early equilibrium stop
+    s.solver.start = "as-placed"  # the trials make their own settle (_run_trial)
     if method == "dem":
         if s.solver.local_damping == 0.0:
             s.solver.damping = Damping(factor=settings.damping)

@@ -254,6 +254,10 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
     model = build_model(scene)
     solver = make_solver(model)
+    if not resume and hasattr(solver, "prepare_start"):
+        # [solver] start: settle the blocks at rest before the first step (a resumed run
+        # restores the settled state from its checkpoint).
+        solver.prepare_start()
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:

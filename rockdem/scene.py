@@ -819,6 +819,10 @@ class Damping:
             raise SceneError(f"key 'factor' = {self.factor:g}; expected 0 <= factor < 1", where)
 
 
+#: ``[solver] start`` values (rockdem/solvers/dem_start.py).
+START_CHOICES = ("equilibrium", "as-placed")
+
+
 @dataclass
 class Solver:
     """``[solver]``: method, duration (s) and time-step control.
@@ -857,9 +861,18 @@ class Solver:
     fixed_blocks: str = "rigid"
     cg_tolerance: float = 1e-9
     cg_preconditioner: str = "jacobi"
+    #: "equilibrium": blocks placed at rest in contact start from the equilibrium of the placed
+    #: configuration; "as-placed": from zero contact force (docs/scene-format.md).
+    start: str = "equilibrium"
 
     def __post_init__(self):
         where = "[solver]"
+        if self.start not in START_CHOICES:
+            raise SceneError(
+                f"key 'start' = {_show(self.start)}; expected one of "
+                + ", ".join(f'"{c}"' for c in START_CHOICES),
+                where,
+            )
         if self.method not in SOLVER_METHODS:
             raise SceneError(
                 f"key 'method' = {_show(self.method)}; expected one of {', '.join(SOLVER_METHODS)}",

@@ -59,6 +59,8 @@ from rockdem.laws.barton_bandis import (
     barton_bandis_update,
 )
 from rockdem.laws.bilinear_coulomb import LAW_ID as BILINEAR_ID
+from rockdem.laws.bilinear_coulomb import TENSION as BILINEAR_TENSION
+from rockdem.laws.bilinear_coulomb import TENSION_R as BILINEAR_TENSION_R
 from rockdem.laws.bilinear_coulomb import bilinear_tangent, bilinear_update
 from rockdem.laws.continuously_yielding import LAW_ID as CY_ID
 from rockdem.laws.continuously_yielding import cy_energy, cy_tangent, cy_update
@@ -71,6 +73,7 @@ from rockdem.laws.coulomb import (
     TAN_PHI_R,
     TAN_PSI,
     coulomb_update,
+    strength,
 )
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.rate_state import LAW_ID as RATE_STATE_ID
@@ -190,6 +193,21 @@ def may_dilate(law_id, prm):
     if law_id == COULOMB_ID:
         return prm[TAN_PSI] > 0.0
     return law_id != RATE_STATE_ID
+
+
+@njit(cache=True, inline="always")
+def face_mode(law_id, prm, failed):
+    """How the two end contacts of a face of this law share its spring bed
+    (:mod:`rockdem.contact.face`): 0 lumped (a nonlinear normal law: Barton–Bandis,
+    continuously yielding), 1 linear bed without tension, 2 linear bed with tension (a Coulomb
+    or bilinear joint with tensile strength T > 0 at the contact's peak/residual state)."""
+    if law_id == COULOMB_ID:
+        return 2 if strength(prm, failed)[2] > 0.0 else 1
+    if law_id == BILINEAR_ID:
+        return 2 if prm[BILINEAR_TENSION_R if failed else BILINEAR_TENSION] > 0.0 else 1
+    if law_id == RATE_STATE_ID:
+        return 1
+    return 0
 
 
 @njit(cache=True)

@@ -20,6 +20,7 @@ wall-clock deadline) for the runner to take a checkpoint mid-interval.
 
 from __future__ import annotations
 
+import json
 import math
 import time as wallclock
 from collections.abc import Mapping
@@ -51,11 +52,11 @@ from rockdem.solvers.state_reader import StateReader
 #: (one Python call per chunk: negligible overhead, and a pause is at most this late).
 CHUNK_SECONDS = 0.2
 #: Layout version of checkpoint_state(); restore_state() refuses other versions.
-STATE_VERSION = 2  # 2: water, bolt and bond state added
+STATE_VERSION = 3  # 2: water, bolt and bond state added; 3: chatter statistics, start report
 # State arrays whose shapes are fixed by the model (restored in place).
 _FIXED_ARRAYS = (
     "pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg", "lacc",
-    "bolt_state",
+    "bolt_state", "chat", "pos0",
 )  # fmt: skip
 
 
@@ -170,6 +171,9 @@ class DemSolver:
         self._remaining = 0
         self._chunk_steps = 64
         self.compute_seconds = 0.0
+        # Chatter statistics per block (dem_kernels.N_CHAT) and the report of the start.
+        self.chat = np.zeros((nb, K.N_CHAT), np.int64)
+        self.start_info: dict = {"start": "as-placed", "requested": "as-placed"}
         self._check_initial_contacts()
 
     # ------------------------------------------------------------------ initial checks
@@ -244,6 +248,27 @@ class DemSolver:
                 f"{src}[[block]] '{b.names[ia]}'",
             )
 
+    # ------------------------------------------------------------------ initial state
+    def prepare_start(self) -> dict:
+        """Make the start ``[solver] start`` asks for before the first step (see
+        :mod:`rockdem.solvers.dem_start`): by default the blocks at rest in contact are settled
+        to the equilibrium of the placed configuration (friction locked, local damping) and the
+        run starts from there. Returns (and keeps in ``start_info``) the summary's report."""
+        from rockdem.solvers.dem_start import prepare_start
+
+        t0 = wallclock.perf_counter()
+        self.start_info = prepare_start(self)
+        self.compute_seconds += wallclock.perf_counter() - t0
+        return self.start_info
+
+    def equilibrate(self, **kw) -> dict:
+        """Damped solve of the current configuration to equilibrium, without resetting the
+        clock (:func:`rockdem.solvers.dem_start.equilibrate`: keywords ``ratio``,
+        ``max_steps``, ``damping``, ``lock_friction``, ``hold``, ``move_limit``)."""
+        from rockdem.solvers.dem_start import equilibrate
+
+        return equilibrate(self, **kw)
+
     # ------------------------------------------------------------------ stepping
     @property
     def time(self) -> float:
@@ -300,32 +325,11 @@ class DemSolver:
                 chunk = min(chunk, self._chunk_steps)
             step0 = self.steps
             t_chunk = wallclock.perf_counter()
-            status, swapped = K.run_chunk(
-                chunk, self.sim, self.isim, self.acc, self.cfg,
-                self.pos, self.vel, self.vmid, self.frc, self.ref_pos, self.pos0, self.mass3,
-                self.inv_m, self.model.blocks.kind, self.model.blocks.radius, self.size,
-                self.model.blocks.piece_block, self.model.blocks.vertex_offsets,
-                self.model.blocks.core_vertices, self.core_world, self.model.blocks.rounding,
-                self.model.blocks.edge_joint, self.model.blocks.material, self.model.pair_joint,
-                self.model.joint_law, self.model.params, self.pad, self.is_large,
-                self.piece_free, self.boxes, self.pairs, self.scratch,
-                *self.buf.arrays(), *self.new.arrays(),
-                self.model.motion.block, self.model.motion.kind, self.model.motion.offsets,
-                self.model.motion.table, self.model.motion.cumulative, self.bak, self.acc_bak,
-                self.diag, *self.loads.arrays(), self.bonds.arrays,
-            )  # fmt: skip
-            if swapped:
-                self.buf, self.new = self.new, self.buf
+            status = self._run_chunk(chunk)
             done = self.steps - step0
             self._remaining -= done
-            if status == K.CONTACT_OVERFLOW:
-                needed = int(self.isim[K.I_NEEDED])
-                self.buf = self.buf.grown(needed, int(self.isim[K.I_NCONT]))
-                self.new = self.new.grown(needed, 0)
-            elif status == K.PAIR_OVERFLOW:
-                self.pairs = np.zeros((int(1.5 * self.isim[K.I_NEEDED]) + 16, 2), np.int64)
-            elif status == K.SCRATCH_OVERFLOW:
-                self.scratch = np.zeros((int(self.isim[K.I_NEEDED]) + 16, 4), np.int64)
+            if self._grow(status):
+                pass
             elif status != K.OK:
                 break
             status = K.OK
@@ -337,6 +341,43 @@ class DemSolver:
                     break
         self.compute_seconds += wallclock.perf_counter() - t_start
         return status
+
+    def _run_chunk(self, n_steps: int, kind=None, motion=None) -> int:
+        """One compiled chunk of up to ``n_steps`` steps (run_chunk); swaps the contact
+        buffers when the kernel ended in the second set. ``kind`` and ``motion`` replace the
+        block kinds and the motion tables (the settle holds blocks and driven boundaries)."""
+        b = self.model.blocks
+        kind = b.kind if kind is None else kind
+        piece_free = self.piece_free if kind is b.kind else (kind == FREE)[b.piece_block]
+        m = self.model.motion if motion is None else motion
+        status, swapped = K.run_chunk(
+            n_steps, self.sim, self.isim, self.acc, self.cfg,
+            self.pos, self.vel, self.vmid, self.frc, self.ref_pos, self.pos0, self.mass3,
+            self.inv_m, kind, b.radius, self.size, b.piece_block, b.vertex_offsets,
+            b.core_vertices, self.core_world, b.rounding, b.edge_joint, b.material,
+            self.model.pair_joint, self.model.joint_law, self.model.params, self.pad,
+            self.is_large, piece_free, self.boxes, self.pairs, self.scratch,
+            *self.buf.arrays(), *self.new.arrays(),
+            m.block, m.kind, m.offsets, m.table, m.cumulative, self.bak, self.acc_bak,
+            self.diag, *self.loads.arrays(), self.bonds.arrays, self.chat,
+        )  # fmt: skip
+        if swapped:
+            self.buf, self.new = self.new, self.buf
+        return status
+
+    def _grow(self, status: int) -> bool:
+        """Grow the buffer a chunk reported full; False when ``status`` is no overflow."""
+        if status == K.CONTACT_OVERFLOW:
+            needed = int(self.isim[K.I_NEEDED])
+            self.buf = self.buf.grown(needed, int(self.isim[K.I_NCONT]))
+            self.new = self.new.grown(needed, 0)
+        elif status == K.PAIR_OVERFLOW:
+            self.pairs = np.zeros((int(1.5 * self.isim[K.I_NEEDED]) + 16, 2), np.int64)
+        elif status == K.SCRATCH_OVERFLOW:
+            self.scratch = np.zeros((int(self.isim[K.I_NEEDED]) + 16, 4), np.int64)
+        else:
+            return False
+        return True
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_state(self) -> dict:
@@ -367,6 +408,7 @@ class DemSolver:
             "cgeo": self.buf.cgeo[:nc].copy(),
             "chist": self.buf.chist[:nc].copy(),
             "cflag": self.buf.cflag[:nc].copy(),
+            "start_info": json.dumps(self.start_info, sort_keys=True),
             **self.bonds.checkpoint_state(self.steps),
         }
 
@@ -412,6 +454,7 @@ class DemSolver:
         self.compute_seconds = scalar("compute_seconds")
         self._target = scalar("interval_target")
         self._remaining = int(scalar("interval_remaining"))
+        self.start_info = json.loads(str(scalar("start_info")))
         self.bonds.restore_state(state)
 
     # ------------------------------------------------------------------ reporting
@@ -495,6 +538,8 @@ class DemSolver:
             b.cflag,
             self.model.joint_law,
             self.model.params,
+            self.size,
+            self.model.contact.tolerance,
         )
         e0 = float(a[K.A_ELASTIC0])
         terms = {
@@ -627,6 +672,51 @@ class DemSolver:
             "unbalanced_ratio": float(self.acc[K.A_RATIO]),
             **({"bolts": self.bolt_forces()} if self.model.bolts is not None else {}),
             **self.bonds.ledger(self.steps),
+            "start": dict(self.start_info),
+            "chatter": self.chatter(),
+        }
+
+    def chatter(self) -> dict:
+        """Chatter statistics of the run (the accuracy verdict's rule: rockdem.accuracy).
+
+        ``tracked_blocks``: free blocks with a closed contact at the first step;
+        ``flight_share``: the largest share of the steps a tracked block spent without any
+        closed contact (``flight_block`` names it) among blocks whose flights are short —
+        at least ``CHATTER_MIN_FLIGHTS`` flights of at most ``CHATTER_FLIGHT_STEPS`` steps on
+        average (a block that leaves its support once, a rockfall, is not chatter);
+        ``flights`` and ``mean_flight_steps`` of that block; ``openings``: closed contacts that
+        opened in a step; ``opening_rate``: openings per contact closed at the first step per
+        step; ``sliding_friction_ratio``: Σ|τ| L / Σ τ_max L over the Coulomb contact-steps
+        that were sliding (their blocks' relative tangential velocity carried them past their
+        elastic shear range in one step, and not mostly by rotation), or None when fewer than
+        ``CHATTER_MIN_SLIDING`` such contact-steps occurred.
+        """
+        from rockdem.accuracy import CHATTER_FLIGHT_STEPS, CHATTER_MIN_FLIGHTS, CHATTER_MIN_SLIDING
+
+        ch = self.chat
+        steps = max(self.steps, 1)
+        tracked = ch[:, K.CH_TRACKED] != 0
+        flights = ch[:, K.CH_FLIGHTS]
+        air = ch[:, K.CH_FLIGHT_STEPS]
+        mean = np.where(flights > 0, air / np.maximum(flights, 1), 0.0)
+        short = tracked & (flights >= CHATTER_MIN_FLIGHTS) & (mean <= CHATTER_FLIGHT_STEPS)
+        share = np.where(short, air / steps, 0.0)
+        k = int(np.argmax(share)) if len(share) else 0
+        closed0 = float(self.acc[K.A_CLOSED0])
+        cap = float(self.acc[K.A_SLIDE_CAPACITY])
+        fr = float(self.acc[K.A_SLIDE_FRICTION])
+        sliding_ok = cap > 0.0 and float(self.acc[K.A_SLIDE_STEPS]) >= CHATTER_MIN_SLIDING
+        return {
+            "tracked_blocks": int(np.sum(tracked)),
+            "flight_share": float(share[k]) if len(share) else 0.0,
+            "flight_block": self.model.blocks.names[k] if len(share) and share[k] > 0 else None,
+            "flights": int(flights[k]) if len(share) else 0,
+            "mean_flight_steps": float(mean[k]) if len(share) else 0.0,
+            "openings": int(self.acc[K.A_OPENINGS]),
+            "opening_rate": float(self.acc[K.A_OPENINGS]) / (closed0 * steps)
+            if closed0 > 0
+            else 0.0,
+            "sliding_friction_ratio": fr / cap if sliding_ok else None,
         }
 
     def bond_frame(self):

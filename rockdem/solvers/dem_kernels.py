@@ -57,12 +57,24 @@ from rockdem.contact.layout import (
     CH_SN,
     CH_SV,
     CH_TS,
+    CH_LAW,
     CI_BLOCK_A,
     CI_BLOCK_B,
     CI_JOINT,
+    CI_KIND,
+    CI_PAIR,
+    KIND_EDGE,
 )
+from rockdem.contact.face import face_forces
 from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
-from rockdem.laws.dispatch import elastic_energy_density, update_traction
+from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
+from rockdem.laws.coulomb import STATE_SLIP, STATE_STICK, strength
+from rockdem.laws.dispatch import (
+    dilation_opening,
+    elastic_energy_density,
+    face_mode,
+    update_traction,
+)
 from rockdem.physics.loads import P_SOURCE, apply_loads
 from rockdem.solvers import rbsm_kernels as RK
 
@@ -127,8 +139,14 @@ N_ISIM = 10
     A_VISCOUS,
     A_MAX_RELEASED,
     A_MAX_WORK,
-) = range(16)
-N_ACC = 16
+    A_OPENINGS,
+    A_NCLOSED,
+    A_CLOSED0,
+    A_SLIDE_FRICTION,
+    A_SLIDE_CAPACITY,
+    A_SLIDE_STEPS,
+) = range(22)
+N_ACC = 22
 # Diagnostics of a failed step (float64 array `diag`, not state): offending value and limit.
 D_VALUE, D_LIMIT = range(2)
 N_DIAG = 2
@@ -148,8 +166,21 @@ N_DIAG = 2
     C_KINETIC0,
     C_KE_FACTOR,
     C_KE_FLOOR,
-) = range(14)
-N_CFG = 14
+    C_LOCK,
+) = range(15)
+N_CFG = 15
+# Chatter statistics per block (int64 array `chat`, state): touching now (a closed contact in
+# this step; scratch, cleared at the end of the step), touching in the previous step, steps in
+# flight, flights begun (touching → not touching), tracked (had a closed contact at step 0).
+CH_TOUCH, CH_PREV, CH_FLIGHT_STEPS, CH_FLIGHTS, CH_TRACKED = range(5)
+N_CHAT = 5
+
+#: Two end contacts of one piece pair form a face (:func:`face_ends`) when their normals are
+#: within this angle (rad) of parallel. A face whose end lifts becomes a lumped corner within
+#: half the detection tolerance (contact/face.py), long before this angle for any edge longer
+#: than the tolerance.
+FACE_ANGLE = 0.25
+FACE_COS = math.cos(FACE_ANGLE)
 
 
 @njit(cache=True)
@@ -165,6 +196,76 @@ def world_vertices(pos, piece_block, vertex_offsets, body, world):
         for k in range(vertex_offsets[p], vertex_offsets[p + 1]):
             world[k, 0] = pos[b, 0] + c * body[k, 0] - s * body[k, 1]
             world[k, 1] = pos[b, 1] + s * body[k, 0] + c * body[k, 1]
+
+
+@njit(cache=True)
+def face_ends(n, cint, cgeo, c):
+    """The two end contacts of a face among the rows of contact ``c``'s piece pair.
+
+    Rows of one piece pair are contiguous (sorted by pair code) and ``c`` is the first of them.
+    They form one face (:mod:`rockdem.contact.face`) when exactly two of them are corner–edge
+    contacts of the same joint whose normals are within FACE_ANGLE of parallel (two corners of
+    A on one edge of B: the same normal; a corner of each piece on the other's edge: opposite
+    normals).
+
+    Returns
+    -------
+    e1, e2 : int
+        The two rows, or -1, -1 when the pair is not a face.
+    end : int
+        The first row after the pair's rows.
+    """
+    code = cint[c, CI_PAIR]
+    e1 = -1
+    e2 = -1
+    n_edge = 0
+    k = c
+    while k < n and cint[k, CI_PAIR] == code:
+        if cint[k, CI_KIND] == KIND_EDGE:
+            if n_edge == 0:
+                e1 = k
+            elif n_edge == 1:
+                e2 = k
+            n_edge += 1
+        k += 1
+    if n_edge != 2 or cint[e1, CI_JOINT] < 0 or cint[e1, CI_JOINT] != cint[e2, CI_JOINT]:
+        return -1, -1, k
+    dot = cgeo[e1, CG_NX] * cgeo[e2, CG_NX] + cgeo[e1, CG_NY] * cgeo[e2, CG_NY]
+    if abs(dot) < FACE_COS:
+        return -1, -1, k
+    return e1, e2, k
+
+
+@njit(cache=True, inline="always")
+def _geometric_overlap(cgeo, c, size_a, size_b):
+    """Overlap −gap (m) of contact ``c``; a gap of round-off size (coordinates ~1e-16
+    relative) is contact, not an opening: a block resting exactly on another must not break a
+    bond by round-off."""
+    overlap = -cgeo[c, CG_GAP]
+    if abs(overlap) < 1e-13 * (min(size_a, size_b) + abs(cgeo[c, CG_PX]) + abs(cgeo[c, CG_PY])):
+        overlap = 0.0
+    return overlap
+
+
+@njit(cache=True, inline="always")
+def _face_setup(cint, cgeo, chist, cflag, e1, e2, joint_law, params, size, blend):
+    """Effective overlaps (m) of a face's two end rows e1, e2 (:mod:`rockdem.contact.face`),
+    and the face's bed energy per unit kn (m³); the geometric overlaps when the law keeps
+    lumped ends (``ok`` False)."""
+    j = cint[e1, CI_JOINT]
+    law = joint_law[j]
+    m1 = face_mode(law, params[j], cflag[e1, CF_FAILED])
+    m2 = face_mode(law, params[j], cflag[e2, CF_FAILED])
+    o1 = _geometric_overlap(cgeo, e1, size[cint[e1, CI_BLOCK_A]], size[cint[e1, CI_BLOCK_B]])
+    o2 = _geometric_overlap(cgeo, e2, size[cint[e2, CI_BLOCK_A]], size[cint[e2, CI_BLOCK_B]])
+    if m1 == 0 or m2 == 0:
+        return False, o1, o2, 0.0
+    u1 = dilation_opening(law, chist, e1)
+    u2 = dilation_opening(law, chist, e2)
+    w1e, w2e, u = face_forces(
+        o1 + u1, o2 + u2, cgeo[e1, CG_LEN], cgeo[e2, CG_LEN], m1 == 2 or m2 == 2, blend
+    )
+    return True, w1e - u1, w2e - u2, u
 
 
 @njit(cache=True)
@@ -186,6 +287,8 @@ def contact_forces(
     kind,
     beta,
     bonds,
+    cfg,
+    chat,
 ):
     """Tractions of all contacts and their resultant forces and moments on the blocks.
 
@@ -209,15 +312,26 @@ def contact_forces(
         only to a compressed contact and never making its normal stress tensile.
     frc : (n_blocks, 3), out
         [Fx, Fy, M] from contacts (N/m, N·m/m), zeroed here.
-    acc : (N_ACC,) accumulators (friction dissipation added; overlap ratios and mean contact
-        force written). The elastic energy the contacts store is a function of their state
-        alone: :func:`contact_elastic_energy` evaluates it when the ledger is read, not here in
-        every step (a law branch per contact and step that a Coulomb-only scene would pay).
+    acc : (N_ACC,) accumulators (friction dissipation, openings and the sliding-friction sums
+        added; overlap ratios, mean contact force and closed-contact count written). The
+        elastic energy the contacts store is a function of their state alone:
+        :func:`contact_elastic_energy` evaluates it when the ledger is read, not here in every
+        step (a law branch per contact and step that a Coulomb-only scene would pay).
     bonds : tuple
         Bond tuple (rockdem.solvers.rbsm_dem): contacts of a block pair whose bond still
         carries the face are skipped (no force, state -1, marked failed: when the bond retires
         the contact takes over with its residual strength; the spring energy it starts with is
         the bond hand-over energy of the ledger).
+    cfg : (N_CFG,) settings
+        ``C_LOCK`` ≠ 0: friction locked (the settle of :meth:`DemSolver.equilibrate`): a step
+        that would slip stays elastic, τ = τ_old + ks Δus, the law state and failed flag are
+        kept; ``C_TOL``: the detection tolerance (a lifted face turns into a corner over half of
+        it, :mod:`rockdem.contact.face`).
+    chat : (n_blocks, N_CHAT) int64
+        Column CH_TOUCH set to 1 for every block with a closed contact (chatter statistics).
+
+    The two end contacts of a face (:func:`face_ends`) get the consistent nodal forces of the
+    face's linearly varying overlap (:mod:`rockdem.contact.face`).
 
     Returns
     -------
@@ -234,7 +348,28 @@ def contact_forces(
     n_active = 0
     has_bonds = bonds[RK.B_PAIRS].shape[0] > 0
     handover = 0.0
+    locked = cfg[C_LOCK] != 0.0
+    blend = 0.5 * cfg[C_TOL]
+    openings = 0
+    n_closed = 0
+    slide_friction = 0.0
+    slide_capacity = 0.0
+    slide_n = 0
+    group_end = 0
+    f1 = -1
+    f2 = -1
+    ov1 = 0.0
+    ov2 = 0.0
     for c in range(n):
+        if c == group_end:
+            f1, f2, group_end = face_ends(n, cint, cgeo, c)
+            if f1 >= 0:
+                ok, ov1, ov2, _u = _face_setup(
+                    cint, cgeo, chist, cflag, f1, f2, joint_law, params, size, blend
+                )
+                if not ok:
+                    f1 = -1
+                    f2 = -1
         j = cint[c, CI_JOINT]
         if j < 0:
             return c
@@ -264,16 +399,35 @@ def contact_forces(
         vrx = (vel[a, 0] - vel[a, 2] * ray) - (vel[b, 0] - vel[b, 2] * rby)
         vry = (vel[a, 1] + vel[a, 2] * rax) - (vel[b, 1] + vel[b, 2] * rbx)
         dus = (vrx * tx + vry * ty) * dt
-        overlap = -cgeo[c, CG_GAP]
-        # A gap of round-off size (coordinates ~1e-16 relative) is contact, not an opening: a
-        # block resting exactly on another must not break a bond by round-off.
-        if abs(overlap) < 1e-13 * (min(size[a], size[b]) + abs(px) + abs(py)):
-            overlap = 0.0
+        geometric = _geometric_overlap(cgeo, c, size[a], size[b])
+        overlap = geometric
+        if c == f1:
+            overlap = ov1
+        elif c == f2:
+            overlap = ov2
         length = cgeo[c, CG_LEN]
         law = joint_law[j]
+        prev_state = cflag[c, CF_STATE]
+        if locked:
+            tau_lock = chist[c, CH_TS]
+            failed_lock = cflag[c, CF_FAILED]
+            s0 = chist[c, CH_LAW]
+            s1 = chist[c, CH_LAW + 1]
+            s2 = chist[c, CH_LAW + 2]
+            s3 = chist[c, CH_LAW + 3]
         d = update_traction(law, params[j], chist, cflag, c, overlap, dus, dt, length)
         if d != d:
             return -2 - c
+        if locked and cflag[c, CF_STATE] == STATE_SLIP:
+            # Friction locked: the step stays elastic (no slip, no dilation, no failure).
+            chist[c, CH_TS] = tau_lock + params[j, 1] * dus
+            chist[c, CH_LAW] = s0
+            chist[c, CH_LAW + 1] = s1
+            chist[c, CH_LAW + 2] = s2
+            chist[c, CH_LAW + 3] = s3
+            cflag[c, CF_FAILED] = failed_lock
+            cflag[c, CF_STATE] = STATE_STICK
+            d = 0.0
         friction += d * length
         if handed:
             handover += length * elastic_energy_density(
@@ -281,6 +435,27 @@ def contact_forces(
             )
         sn = chist[c, CH_SN]
         ts = chist[c, CH_TS]
+        state = cflag[c, CF_STATE]
+        if state > 0:
+            n_closed += 1
+            chat[a, CH_TOUCH] = 1
+            chat[b, CH_TOUCH] = 1
+            if law == COULOMB_ID:
+                # Sliding friction against capacity (chatter statistics): a contact counts as
+                # sliding when its blocks' relative tangential velocity moves it past its whole
+                # elastic shear range in one step and is not mostly rotation.
+                vt = (vel[a, 0] - vel[b, 0]) * tx + (vel[a, 1] - vel[b, 1]) * ty
+                spin = abs(vel[a, 2]) * math.sqrt(rax * rax + ray * ray) + abs(
+                    vel[b, 2]
+                ) * math.sqrt(rbx * rbx + rby * rby)
+                tan_phi, coh, _ten = strength(params[j], cflag[c, CF_FAILED])
+                cap = coh + sn * tan_phi
+                if cap > 0.0 and abs(vt) * dt * params[j, 1] > cap and abs(vt) > 2.0 * spin:
+                    slide_friction += abs(ts) * length
+                    slide_capacity += cap * length
+                    slide_n += 1
+        elif prev_state > 0:
+            openings += 1
         if beta > 0.0:
             vn = vrx * nx + vry * ny
             sv = 0.0
@@ -313,11 +488,11 @@ def contact_forces(
         if cflag[c, CF_STATE] != 0:
             sum_force += math.sqrt(fx * fx + fy * fy)
             n_active += 1
-        if overlap > 0.0:
-            r = overlap / min(size[a], size[b])
+        if geometric > 0.0:
+            r = geometric / min(size[a], size[b])
             if r > max_ovl_size:
                 max_ovl_size = r
-            r = overlap / length
+            r = geometric / length
             if r > max_ovl_len:
                 max_ovl_len = r
     acc[A_FRICTION] += friction
@@ -334,29 +509,63 @@ def contact_forces(
     if max_ovl_len > acc[A_MAX_OVL_LEN]:
         acc[A_MAX_OVL_LEN] = max_ovl_len
     acc[A_MEAN_FORCE] = sum_force / n_active if n_active > 0 else 0.0
+    acc[A_OPENINGS] += openings
+    acc[A_NCLOSED] = n_closed
+    acc[A_SLIDE_FRICTION] += slide_friction
+    acc[A_SLIDE_CAPACITY] += slide_capacity
+    acc[A_SLIDE_STEPS] += slide_n
     return -1
 
 
 @njit(cache=True)
-def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params):
+def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params, size, tol):
     """Elastic energy stored in the contact springs (J per m thickness): Σ over closed
     contacts of L × ``elastic_energy_density(law, σn, τ)`` — the same sum, in the same order,
-    that a step's contact loop would form from the history it just wrote.
+    that a step's contact loop would form from the history it just wrote — except that the
+    normal springs of a face's two end contacts (:func:`face_ends`) are booked as the face's
+    spring bed, kn U (:func:`rockdem.contact.face.face_forces`; with a joint that carries
+    tension and an end that has opened, as the two lumped ends).
 
     Parameters
     ----------
     n : int
     cint, cgeo, chist, cflag : current contact arrays (rows ``:n``)
     joint_law : (n_joints,) int64 ; params : (n_joints, PARAM_WIDTH) float64
+    size : (n_blocks,) float64 ; tol : float
+        Block sizes (m) and the detection tolerance (m), as in :func:`contact_forces`.
     """
     elastic = 0.0
+    group_end = 0
+    f1 = -1
+    f2 = -1
     for c in range(n):
+        if c == group_end:
+            f1, f2, group_end = face_ends(n, cint, cgeo, c)
+            if f1 >= 0:
+                j = cint[f1, CI_JOINT]
+                ok, _o1, _o2, u = _face_setup(
+                    cint, cgeo, chist, cflag, f1, f2, joint_law, params, size, 0.5 * tol
+                )
+                both = cflag[f1, CF_STATE] > 0 and cflag[f2, CF_STATE] > 0
+                tension = (
+                    face_mode(joint_law[j], params[j], cflag[f1, CF_FAILED]) == 2
+                    or face_mode(joint_law[j], params[j], cflag[f2, CF_FAILED]) == 2
+                )
+                if not ok or (tension and not both):
+                    f1 = -1
+                    f2 = -1
+                else:
+                    elastic += params[j, 0] * u
         j = cint[c, CI_JOINT]
         # Open (0) and bond-skipped (-1, RBSM) contacts store nothing.
         if cflag[c, CF_STATE] > 0 and j >= 0:
-            elastic += cgeo[c, CG_LEN] * elastic_energy_density(
-                joint_law[j], params[j], chist[c, CH_SN], chist[c, CH_TS]
-            )
+            if c == f1 or c == f2:
+                # Normal part booked with the face; the shear spring of this end (linear laws).
+                elastic += cgeo[c, CG_LEN] * 0.5 * chist[c, CH_TS] ** 2 / params[j, 1]
+            else:
+                elastic += cgeo[c, CG_LEN] * elastic_energy_density(
+                    joint_law[j], params[j], chist[c, CH_SN], chist[c, CH_TS]
+                )
     return elastic
 
 
@@ -537,6 +746,27 @@ def _energy_bound(acc, cfg):
 
 
 @njit(cache=True)
+def _count_flights(chat, kind, first):
+    """Chatter statistics of an accepted step: free blocks that had a closed contact at the
+    first step are tracked; a tracked block without a closed contact is in flight (a flight
+    begins when it loses its last one)."""
+    for b in range(chat.shape[0]):
+        touch = chat[b, CH_TOUCH]
+        chat[b, CH_TOUCH] = 0
+        if first:
+            chat[b, CH_TRACKED] = 1 if (touch != 0 and kind[b] == FREE) else 0
+            chat[b, CH_PREV] = touch
+            continue
+        if chat[b, CH_TRACKED] == 0:
+            continue
+        if touch == 0:
+            chat[b, CH_FLIGHT_STEPS] += 1
+            if chat[b, CH_PREV] != 0:
+                chat[b, CH_FLIGHTS] += 1
+        chat[b, CH_PREV] = touch
+
+
+@njit(cache=True)
 def _most_kinetic(vel, mass3, kind):
     """Free block with the largest kinetic energy ½ m v² (velocities v(t + Δt/2))."""
     worst = -1
@@ -612,6 +842,7 @@ def run_chunk(
     bolt_par,
     bolt_state,
     bonds,
+    chat,
 ):
     """Run up to ``n_steps`` explicit steps; stop early on an event.
 
@@ -621,6 +852,8 @@ def run_chunk(
     loads (:class:`rockdem.physics.loads.LoadArrays`; flag-gated, no cost when absent).
     ``bonds``: the bond tuple
     (rockdem.solvers.rbsm_dem; zero points when the scene has no [[bond]]).
+    ``chat`` (n_blocks, N_CHAT): chatter statistics per block (see N_CHAT), updated once a step
+    is accepted.
 
     Returns
     -------
@@ -703,6 +936,8 @@ def run_chunk(
             kind,
             cfg[C_NORMAL_DAMPING],
             bonds,
+            cfg,
+            chat,
         )
         apply_loads(
             isim[I_STEP], pos, kind, radius, frc, lcfg, lacc, outline_offsets, outline_body,
@@ -727,8 +962,11 @@ def run_chunk(
             n_carrying = bonds[RK.B_HANDOVER][2]
             acc[A_MEAN_FORCE] = bonds[RK.B_HANDOVER][1] / n_carrying if n_carrying > 0 else 0.0
         if isim[I_STEP] == 0:
-            acc[A_ELASTIC] = contact_elastic_energy(nc, nint, ngeo, nhist, nflag, joint_law, params)
+            acc[A_ELASTIC] = contact_elastic_energy(
+                nc, nint, ngeo, nhist, nflag, joint_law, params, size, tol
+            )
             acc[A_ELASTIC0] = acc[A_ELASTIC]
+            acc[A_CLOSED0] = acc[A_NCLOSED]
         if acc[A_OVL_SIZE_NOW] > cfg[C_OVL_LIMIT]:
             c, ratio = _worst_overlap(nc, nint, ngeo, size)
             _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
@@ -776,6 +1014,7 @@ def run_chunk(
             diag[D_LIMIT] = limit
             return UNSTABLE_ENERGY, swapped
         # The step is good: the new contact list becomes the current one.
+        _count_flights(chat, kind, isim[I_STEP] == 0)
         cint, nint = nint, cint
         cgeo, ngeo = ngeo, cgeo
         chist, nhist = nhist, chist
