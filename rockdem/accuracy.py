@@ -50,9 +50,14 @@ friction deficit 1 − ratio  0.02       0.1       1 − Σ|τ|L / Σ τ_max L o
                                                  friction than its capacity
 =========================== ========== ========= ==================================================
 
+A DEM run whose blocks touched at t = 0 under gravity and that was started ``as-placed`` is
+"check": its result contains the sudden-load transient (for the T3 block +1.6 % runout at 1 s).
+
 The fixed runs (blocks started at equilibrium on consistent face contacts) have no flights, no
 openings and a ratio of 1 to round-off; the undamped as-placed T3 block (2 × 2 m on 35°,
-φ = 30°) is "poor" on all three (docs/architecture.md, "Blocks at rest").
+φ = 30°) is "check" (started as placed) — on consistent face contacts it no longer chatters —
+and the as-placed V1 stick row (2 × 1 m on 30°, φ = 35°) is "poor" (in flight 74 % of its steps,
+contacts opening every ~150 steps; docs/architecture.md, "Blocks at rest").
 
 DDA adds: penalty raised during the run (check: the penetration limit was reached), friction
 states left pending at the iteration cap (check); a step that does not converge after all its
@@ -185,6 +190,22 @@ def assess(summary: dict) -> dict:
     chatter = summary.get("chatter")
     if chatter:
         _grade_chatter(chatter, worse)
+    start = summary.get("start") or {}
+    gravity = (summary.get("settings") or {}).get("gravity")
+    if (
+        summary.get("solver") == "dem"
+        and start.get("start") == "as-placed"
+        and start.get("requested") == "as-placed"
+        and int((chatter or {}).get("tracked_blocks", 0)) > 0
+        and gravity is not None
+    ):
+        worse(
+            "check",
+            f"{chatter['tracked_blocks']} block(s) touching at t = 0 started as placed "
+            '([solver] start = "as-placed"): their contacts took the load suddenly, from zero '
+            "force, and the release transient is part of the result (what an impact test "
+            'wants; for blocks at rest use start = "equilibrium")',
+        )
     if summary.get("solver") == "rbsm":
         unconverged = int(summary.get("unconverged_equilibria", 0))
         if unconverged:

@@ -123,12 +123,9 @@ def test_diagnostics_do_not_gate(tables):
     assert rows and not any(c.gate for c in rows)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known shortfall: with zero damping the V1 stick row (30/35) creeps ~1 mm/s "
-    "(5.1 mm over 5 s; limit 1 mm) by ratcheting on the undamped normal contact vibration "
-    "of a zero-overlap start; it passes with 1 % normal contact damping (gating row)",
-)
 def test_v1_stick_row_with_zero_damping(tables):
-    (row,) = [c for c in _section(tables, sb.v1_rows) if "zero damping" in c.case]
-    assert row.passed is True, _report([row])
+    """The V1 stick row with zero damping (issue 12): the default start settles the placed
+    block, so nothing rings and the block does not creep (it was a strict xfail: 5.1 mm over
+    5 s started as placed)."""
+    (row,) = [c for c in _section(tables, sb.v1_rows) if c.case.startswith("30/35 stick, zero")]
+    assert row.gate and row.passed is True, _report([row])

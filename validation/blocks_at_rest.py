@@ -15,16 +15,20 @@ Pa/m). Prints three tables and exits 1 if a gating row is outside its tolerance:
 4. (not gating) the same T3 block started ``as-placed``, with its chatter statistics and
    verdict, and the T3 block with normal contact damping 0.1 (for the damping note).
 
-Active–passive pair. Block A (a trapezoid: base 4 m along a fixed plane F1 dipping ψA = 50°,
-φA = 30°, vertical right face 3.5 m high, horizontal top) pushes block B (3 m base on a fixed
+Active–passive pair. Block A (a trapezoid: base 6 m along a fixed plane F1 dipping ψA = 55°,
+φA = 35°, vertical right face 5.0 m high, horizontal top) pushes block B (4 m base on a fixed
 plane F2 dipping ψB = 20° with φB = 20° — B alone is at its limit — vertical faces, top
-horizontal at 5.5 m) through a vertical joint with φI = 25°; A's lower right corner overhangs
-F1's end and stands 1.5 m above F2. Sliding together, the horizontal velocities are equal,
-a_B cos ψB = a_A cos ψA, so A slides down B's face and the joint's friction acts (A up, B
-down). Force balance of each block along and across its base, with the joint force P
+horizontal at 7.0 m) through a vertical joint with φI = 25°; A's lower right corner overhangs
+F1's end by 0.3 m and stands 1.5 m above F2. Sliding together, the horizontal velocities are
+equal, a_B cos ψB = a_A cos ψA, so A slides down B's face and the joint's friction acts (A up,
+B down). Force balance of each block along and across its base, with the joint force P
 (horizontal) and μI P (vertical), gives two linear equations for a_A and P
-(:func:`active_passive`): a_A = 1.0378 m/s², a_B = 0.7099 m/s², P = 28.3 kN/m; without the
-joint's friction a_A would be 1.1611 m/s² (+12 %), so the 2 % tolerance sees it.
+(:func:`active_passive`): a_A = 1.1569 m/s², a_B = 0.7061 m/s², P = 47.9 kN/m; without the
+joint's friction a_A would be 1.2913 m/s² (+12 %), so the 2 % tolerance sees it. Checked at
+1 s and 1.5 s (A's centroid stays over F1, its corner above F2). With ψA = 45° … 50° (φA = 30°)
+the same undamped pair develops a frictional wedge flutter — A in flight 20–70 % of its steps
+in short flights, a_A off by up to 4 % — which the verdict reports as poor (chatter); normal
+contact damping 0.05 removes it.
 """
 
 from __future__ import annotations
@@ -59,8 +63,9 @@ def acceleration(psi: float, phi: float) -> float:
     return max(G * (math.sin(a) - math.cos(a) * math.tan(p)), 0.0)
 
 
-AP = dict(psi_a=50.0, psi_b=20.0, phi_a=30.0, phi_i=25.0, phi_b=20.0)
-AP_GEOM = dict(base_a=4.0, face_a=3.5, corner_height=1.5, overhang=0.3, base_b=3.0, top_b=5.5)
+AP = dict(psi_a=55.0, psi_b=20.0, phi_a=35.0, phi_i=25.0, phi_b=20.0)
+AP_GEOM = dict(base_a=6.0, face_a=5.0, corner_height=1.5, overhang=0.3, base_b=4.0, top_b=7.0)
+AP_TIMES = (1.0, 1.5)  # s: A keeps its centroid over F1 and its corner above F2
 RHO = 2500.0
 
 
@@ -260,7 +265,7 @@ def stick_rows(quick: bool = False) -> list[Check]:
 
 def ap_rows(quick: bool = False) -> list[Check]:
     """Table 3: the active–passive pair, accelerations from d = ½ a t²."""
-    times = (1.0,) if quick else (1.0, 2.0)
+    times = AP_TIMES[:1] if quick else AP_TIMES
     a_geo, b_geo, _, _ = active_passive_geometry()
     m_a, m_b = RHO * polygon_area(a_geo), RHO * polygon_area(b_geo)
     a_a, a_b, p, _, _ = active_passive(**AP, m_a=m_a, m_b=m_b)

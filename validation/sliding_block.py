@@ -15,7 +15,9 @@ Geometry (VALIDATION.md V1 generalised to θ): a fixed base triangle (0, 0), (40
 H = 40 tan θ, whose top dips θ, and a 2 m × 1 m block whose lower face lies on the slope from
 2 m to 4 m below the crest, computed in full precision (the published 4-decimal coordinates
 leave the up-slope corner 2.6e-5 m above the slope). ρ = 2500 kg/m³, g = (0, −9.81) m/s²,
-Coulomb joint kn = ks = 1e10 Pa/m, no damping key (zero damping), default time step.
+Coulomb joint kn = ks = 1e10 Pa/m, no damping key (zero damping), default time step and default
+start (the placed block is settled to equilibrium first: rockdem/solvers/dem_start.py; the
+diagnostics marked "as placed" start from zero contact force).
 
 Expected: a = g (sin θ − cos θ tan φ) (φ < θ, else no motion), d(t) = ½ a t² along the slope,
 measured as the centroid displacement projected on the down-slope direction (cos θ, −sin θ).
@@ -211,6 +213,7 @@ def incline_scene(
     normal_shift: float = 0.0,
     interval: float = 0.01,
     normal_damping: float = 0.0,
+    start: str = "equilibrium",
     **joint,
 ) -> rockdem.Scene:
     """The V1 scene in Python; ``joint`` adds Coulomb keys (cohesion, tension, residual_...)."""
@@ -234,7 +237,7 @@ def incline_scene(
             ),
             rockdem.Block(name="block", material="rock", vertices=[list(v) for v in block]),
         ],
-        solver=rockdem.Solver(method="dem", duration=duration, **solver),
+        solver=rockdem.Solver(method="dem", duration=duration, start=start, **solver),
         output=rockdem.Output(interval=interval, figure=False, contacts=False),
         contact=rockdem.Contact(normal_damping=normal_damping),
     )
@@ -334,11 +337,8 @@ def v1_rows(quick: bool = False) -> list[Check]:
             "30/35 stick, zero damping",
             window,
             limit,
-            gate=False,
-            note="KNOWN SHORTFALL (not gating): started at zero overlap with no damping at all, "
-            "the normal spring rings for ever between 0 and 2x its static stress; at every "
-            "trough the shear capacity vanishes and the block ratchets down (~1 mm/s, rate "
-            "~ k^-1/2, independent of dt)",
+            note="default start (equilibrium of the placed block, rockdem/solvers/dem_start.py): "
+            "no normal vibration to ratchet on (started as placed it creeps, see diagnostics)",
         )
     )
     r = run(*STICK_ROW, window, normal_damping=STICK_NORMAL_DAMPING)
@@ -362,8 +362,8 @@ def v1_rows(quick: bool = False) -> list[Check]:
         times,
         "30/20 as published",
         note=f"published coordinates: up-slope corner {g[0]:.2e} m above the slope, down-slope "
-        f"corner {-g[1]:.2e} m into it; the block tips onto its face and, with zero damping, "
-        "keeps rocking: the start-up offset v0 grows from ~0.1 to ~3 mm/s",
+        f"corner {-g[1]:.2e} m into it; the settle at the start closes the gap (started as "
+        "placed the block tips onto its face and, with zero damping, keeps rocking)",
     )
     return rows
 
@@ -464,22 +464,34 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             "vibration, so σn never returns to 0",
         )
     )
-    r = run(*STICK_ROW, window, kn=1e11)
+    r = run(*STICK_ROW, window, start="as-placed")
     rows.append(
         stick_check(
             r,
-            "30/35 stick, kn = ks 1e11",
+            "30/35 stick, zero damping, as placed",
+            window,
+            limit,
+            gate=False,
+            note='start = "as-placed": the sudden load rings the normal springs, the block '
+            "bounces and ratchets down (the verdict calls it poor: chatter)",
+        )
+    )
+    r = run(*STICK_ROW, window, kn=1e11, start="as-placed")
+    rows.append(
+        stick_check(
+            r,
+            "30/35 stick, kn = ks 1e11, as placed",
             window,
             limit,
             gate=False,
             note="creep rate ∝ k^-1/2 (slip per normal cycle ∝ 1/k, cycles ∝ k^1/2)",
         )
     )
-    r = run(*STICK_ROW, window, dt_safety=0.1)
+    r = run(*STICK_ROW, window, dt_safety=0.1, start="as-placed")
     rows.append(
         stick_check(
             r,
-            "30/35 stick, dt_safety 0.1",
+            "30/35 stick, dt_safety 0.1, as placed",
             window,
             limit,
             gate=False,
@@ -487,23 +499,25 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             "residual is first order in dt",
         )
     )
-    r = run(30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE)
+    r = run(
+        30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE, start="as-placed"
+    )
     rows += slide_checks(
         r,
         30.0,
         20.0,
         times,
-        f"c = c_r = {C_SLIDE / 1e3:g} kPa, T = 0",
+        f"c = c_r = {C_SLIDE / 1e3:g} kPa, T = 0, as placed",
         cohesion=C_SLIDE,
         gate=False,
         note="T = 0: the contacts open in the troughs of the undamped normal "
         "vibration, where τ = 0, so the cohesion acts only part of the time",
     )
-    r = run(30.0, 20.0, window, cohesion=C_STICK)
+    r = run(30.0, 20.0, window, cohesion=C_STICK, start="as-placed")
     rows.append(
         stick_check(
             r,
-            f"c = {C_STICK / 1e3:g} kPa, T = 0 stick",
+            f"c = {C_STICK / 1e3:g} kPa, T = 0 stick, as placed",
             window,
             limit,
             gate=False,
@@ -516,13 +530,14 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
         20.0,
         window,
         cohesion=C_STATIC,
+        start="as-placed",
         **dict(tension=BOND_TENSION, residual_tension=BOND_TENSION),
     )
     ratio = C_STATIC * AREA / (MASS * acceleration(30, 20))
     rows.append(
         stick_check(
             r,
-            f"c = {C_STATIC / 1e3:g} kPa, T = 1 MPa stick",
+            f"c = {C_STATIC / 1e3:g} kPa, T = 1 MPa stick, as placed",
             window,
             limit,
             gate=False,
@@ -540,7 +555,8 @@ def cohesion_threshold(lo: float = C_STATIC, hi: float = C_STICK, tol: float = 5
     bond = dict(tension=BOND_TENSION, residual_tension=BOND_TENSION)
 
     def sticks(c):
-        return run(30.0, 20.0, 2.0, cohesion=c, **bond).creep(2.0) < CREEP_LIMIT
+        run_ = run(30.0, 20.0, 2.0, cohesion=c, start="as-placed", **bond)
+        return run_.creep(2.0) < CREEP_LIMIT
 
     if sticks(lo) or not sticks(hi):
         raise RuntimeError("cohesion threshold not bracketed")

@@ -965,7 +965,10 @@ def run_chunk(
             acc[A_ELASTIC] = contact_elastic_energy(
                 nc, nint, ngeo, nhist, nflag, joint_law, params, size, tol
             )
-            acc[A_ELASTIC0] = acc[A_ELASTIC]
+            # The initial elastic energy is that of the state before this first update: what the
+            # update released (a settled start's locked shear stress above its strength drops
+            # to the strength here) is booked as friction dissipation of this step.
+            acc[A_ELASTIC0] = acc[A_ELASTIC] + acc[A_FRICTION]
             acc[A_CLOSED0] = acc[A_NCLOSED]
         if acc[A_OVL_SIZE_NOW] > cfg[C_OVL_LIMIT]:
             c, ratio = _worst_overlap(nc, nint, ngeo, size)

@@ -20,12 +20,18 @@ run from there:
    / mean contact force) is below ``ratio`` (1e-5, UDEC's default solve ratio). Tension, bonds
    breaking in tension, water and bolts act as in the run. The blocks move by their elastic
    settlement (µm for rock joints).
-3. **Release**: time, step count, energy ledger and chatter statistics restart from zero, the
+3. **Slip phase**: as many steps as the settle took (200 … 5000) with the joints' real
+   strength, no local damping and normal contact damping 0.5 of critical: a contact whose locked shear stress is above its strength drops to it
+   here, under damping, instead of at the release, where the drop would ring the undamped
+   normal springs around it (a block wedged between two sliding joints then chatters). A block
+   that must slide starts to; its motion (≈ ½ a t² over a few ms) is discarded at the
+   release.
+4. **Release**: time, step count, energy ledger and chatter statistics restart from zero, the
    contacts keep the normal and shear stresses of the settle (they are the initial stresses of
    the run), every block gets its initial velocity (``velocity``, ``omega``; zero by default)
    and driven blocks start their motion. Displacements (``pos0``) are measured from the settled
-   positions. A contact whose locked shear stress exceeds its strength slips in the first step
-   of the run — a block that must slide starts sliding from its sliding equilibrium.
+   positions. A block that must slide starts from rest with the contact forces of its
+   sliding equilibrium.
 
 "At rest" is the *loading* of the start, not a kinematic condition: a block given an initial
 velocity while resting on a slope starts with the static contact forces of its weight and that
@@ -70,6 +76,14 @@ SETTLE_MAX_STEPS = 200_000
 SETTLE_WARMUP = 10
 #: Consecutive chunks of rising kinetic energy that mark a mechanism.
 KE_RISES = 5
+#: Steps of the damped phase with the real friction after the locked settle: as many as the
+#: settle took, within these bounds.
+SLIP_MIN_STEPS = 200
+SLIP_MAX_STEPS = 5000
+#: Normal contact damping (fraction of critical) of the slip phase, which has no local damping:
+#: local damping acts at the centroids and would leave a sliding block with the normal-force
+#: distribution of a damped moment balance (measured: +1.4 … 2.9 % runout on squat blocks).
+SLIP_NORMAL_DAMPING = 0.5
 
 
 
@@ -109,6 +123,8 @@ def equilibrate(
     lock_friction: bool = True,
     hold: np.ndarray | None = None,
     move_limit: float | None = None,
+    mechanism_check: bool = True,
+    normal_damping: float | None = None,
 ) -> dict:
     """Damped solve of the current configuration to equilibrium (the DEM settle).
 
@@ -132,7 +148,11 @@ def equilibrate(
         Free blocks held still.
     move_limit : float, optional
         Give up when a free block moves more than this (m): |Δx| + R |Δθ|. Default: the
-        contact detection tolerance.
+        contact detection tolerance (``math.inf``: never).
+    mechanism_check : bool
+        Give up when the kinetic energy keeps rising (:data:`KE_RISES` chunks).
+    normal_damping : float, optional
+        Normal contact damping (fraction of critical) during the solve instead of the scene's.
 
     Returns
     -------
@@ -148,7 +168,10 @@ def equilibrate(
     moving = kind == FREE
     limit = solver.model.contact.tolerance if move_limit is None else move_limit
     before = solver.checkpoint_state()
-    saved = {i: float(solver.cfg[i]) for i in (K.C_DAMPING, K.C_QUASI_STATIC, K.C_RATIO, K.C_LOCK)}
+    keys = (K.C_DAMPING, K.C_QUASI_STATIC, K.C_RATIO, K.C_LOCK, K.C_NORMAL_DAMPING)
+    saved = {i: float(solver.cfg[i]) for i in keys}
+    if normal_damping is not None:
+        solver.cfg[K.C_NORMAL_DAMPING] = normal_damping
     solver.cfg[K.C_DAMPING] = damping
     solver.cfg[K.C_QUASI_STATIC] = 1.0
     solver.cfg[K.C_RATIO] = ratio
@@ -197,7 +220,7 @@ def equilibrate(
             ke = float(solver.acc[K.A_KINETIC])
             rises = rises + 1 if (chunks > SETTLE_WARMUP and ke > ke_last) else 0
             ke_last = ke
-            if rises >= KE_RISES:
+            if mechanism_check and rises >= KE_RISES:
                 gave_up = (
                     f"the kinetic energy kept rising for {KE_RISES * SETTLE_CHUNK} steps with "
                     "friction locked: a mechanism, no equilibrium near the placed configuration"
@@ -298,6 +321,26 @@ def prepare_start(solver) -> dict:
             f"settle stopped at {report['steps']} steps with the unbalanced ratio at "
             f"{report['unbalanced_ratio']:.3g} (target {SETTLE_RATIO:g})"
         )
+    # Unlocking the friction is itself a sudden load: a contact whose locked shear stress is
+    # above its strength drops to it, which rings the normal springs of the blocks around it
+    # for ever without damping (measured: a block wedged between two sliding joints then
+    # chatters, 60 % of its steps in flight). A second damped phase with the joints' real
+    # strength lets those contacts take their sliding forces first; its motion is discarded.
+    n2 = int(min(max(report["steps"], SLIP_MIN_STEPS), SLIP_MAX_STEPS))
+    slip = equilibrate(
+        solver,
+        hold=free & ~supported,
+        lock_friction=False,
+        max_steps=n2,
+        move_limit=math.inf,
+        mechanism_check=False,
+        damping=0.0,
+        normal_damping=SLIP_NORMAL_DAMPING,
+    )
+    info["steps"] += slip["steps"]
+    info["contact_updates"] += slip["contact_updates"]
+    info["slip_phase_steps"] = slip["steps"]
+    info["slip_phase_displacement"] = slip["max_displacement"]
     release(solver)
     return info
 
