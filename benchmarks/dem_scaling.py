@@ -216,6 +216,7 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
         "beta": _cfg(s, "C_NORMAL_DAMPING"), "normal_damping": _cfg(s, "C_NORMAL_DAMPING"),
         "drv_block": mo.block, "drv_kind": mo.kind, "drv_off": mo.offsets,
         "drv_tab": mo.table, "drv_cum": mo.cumulative, "bonds": s.bonds.arrays,
+        "chat": getattr(s, "chat", np.zeros((1, 1), np.int64)).copy(),
     }  # fmt: skip
     env["core"] = env["world"] = env["core_world"]
     # Number of contacts of the new detection (also fills the new arrays for the later kernels).

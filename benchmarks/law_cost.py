@@ -145,8 +145,9 @@ def _forces_loop():
 
     @njit
     def loop(
-        reps, n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd, bd
-    ):
+        reps, n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd, cfg,
+        chat, bd
+    ):  # fmt: skip
         for _ in range(reps):
             contact_forces(
                 n,
@@ -166,6 +167,8 @@ def _forces_loop():
                 kd,
                 0.0,
                 bd,
+                cfg,
+                chat,
             )
 
     return lambda *args: loop(*args, bonds)
@@ -215,6 +218,8 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
             acc,
             solver.mass3,
             b.kind,
+            solver.cfg,
+            solver.chat.copy(),
         )
         loop(2, *args)
         best = math.inf

@@ -18,7 +18,7 @@ from rockdem.model import build_model
 from rockdem.solvers import dem_kernels as K
 from rockdem.solvers.dem import DemSolver
 
-from .helpers import block, coulomb, rect, scene
+from helpers import block, coulomb, rect, scene
 
 L1 = L2 = 1.0  # m: the two end contacts of a face of D = 2 m
 H = 0.01  # m: blend width
@@ -178,7 +178,13 @@ def test_only_supported_blocks_are_settled():
     assert solver.pos[fly_k, 1] == pytest.approx(2.5, abs=1e-15)  # not moved by the settle
     assert solver.time == 0.0 and solver.steps == 0
     assert solver.advance(0.2) == K.OK
-    assert solver.pos[fly_k, 1] - 2.5 == pytest.approx(-0.5 * 9.81 * 0.2**2, rel=1e-3)
+    # Free fall from rest in the leapfrog (v(−Δt/2) = 0, first step Δt̄ = (Δt_prev + Δt)/2):
+    # y_n − y_0 = −g Δt (n Δt̄ + Δt n (n − 1) / 2).
+    n = solver.steps
+    dt = 0.2 / n
+    dt_bar = 0.5 * (solver.dt + dt)
+    drop = -9.81 * dt * (n * dt_bar + dt * n * (n - 1) / 2)
+    assert solver.pos[fly_k, 1] - 2.5 == pytest.approx(drop, rel=1e-9)
 
 
 def test_a_mechanism_is_not_settled():

@@ -892,6 +892,13 @@ class DdaSolver:
             "max_overlap_to_length": float(self.acc[S.A_MAX_OVL_LEN]),
             "unbalanced_ratio": float(self.acc[S.A_RATIO]),
         }
+        # [solver] start: DDA's implicit first step solves the placed contacts' compression
+        # (docs/architecture.md, "Blocks at rest"), whichever start is asked for.
+        out["start"] = {
+            "start": "equilibrium",
+            "requested": s.start,
+            "note": "DDA: the implicit first step solves the placed contacts' compression",
+        }
         if self.model.bolts is not None:
             out["bolts"] = self.bolt_forces()
         if len(self.bond_state):
