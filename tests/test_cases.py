@@ -97,9 +97,10 @@ def test_sliding_block_cli_full_case(tmp_path, capsys):
 def test_jointed_slope_moves_only_above_daylighting_joints(tmp_path):
     """In the jointed slope, the fixed blocks never move, the blocks resting on the back wall
     barely move, and the blocks moving fastest move down the slope (x decreasing, y
-    decreasing)."""
+    decreasing). Started from equilibrium (the default) the sliding blocks accelerate from rest
+    without the sudden-load kick of an as-placed start: 9.6 mm in 0.3 s, so 0.4 s is run."""
     scene = rockdem.load_scene(CASES[[p.stem for p in CASES].index("jointed_slope")])
-    scene.solver.duration = 0.3
+    scene.solver.duration = 0.4
     scene.output.figure = False
     r = rockdem.run(scene)
     h = r.history

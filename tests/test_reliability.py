@@ -370,7 +370,10 @@ def test_no_checkpoint_file_with_checkpoint_none(tmp_path):
 
 # ------------------------------------------------------------------------------ blow-ups
 def _run_tweaked(monkeypatch, sc, out, tweak):
-    """runner.run with ``tweak(solver)`` applied right after the solver is built."""
+    """runner.run with ``tweak(solver)`` applied right after the solver is built. The tweak
+    is a state the run must start from, so the scene starts as placed (a settle would replace
+    velocities and the step history)."""
+    sc.solver.start = "as-placed"
 
     def make(model):
         s = make_solver(model)

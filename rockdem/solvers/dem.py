@@ -152,6 +152,9 @@ class DemSolver:
         self.cfg[K.C_OVL_LIMIT] = 0.5
         self.cfg[K.C_CELL] = self.cell
         self.cfg[K.C_NORMAL_DAMPING] = model.scene.contact.normal_damping
+        # Face contacts share a spring bed (contact/face.py), except in scenes with bonds
+        # (dynamic RBSM): their hand-over energy is booked per end contact.
+        self.cfg[K.C_FACES] = 0.0 if model.bonds is not None else 1.0
         self.kinetic0 = 0.5 * float(np.sum(self.mass3[free] * self.vel[free] ** 2))
         self.cfg[K.C_KINETIC0] = self.kinetic0
         self.cfg[K.C_KE_FACTOR] = K.KE_FACTOR
@@ -408,7 +411,7 @@ class DemSolver:
             "cgeo": self.buf.cgeo[:nc].copy(),
             "chist": self.buf.chist[:nc].copy(),
             "cflag": self.buf.cflag[:nc].copy(),
-            "start_info": json.dumps(self.start_info, sort_keys=True),
+            "start_info": json.dumps(self.start_info),
             **self.bonds.checkpoint_state(self.steps),
         }
 
@@ -540,6 +543,7 @@ class DemSolver:
             self.model.params,
             self.size,
             self.model.contact.tolerance,
+            bool(self.cfg[K.C_FACES]),
         )
         e0 = float(a[K.A_ELASTIC0])
         terms = {

@@ -167,8 +167,9 @@ N_DIAG = 2
     C_KE_FACTOR,
     C_KE_FLOOR,
     C_LOCK,
-) = range(15)
-N_CFG = 15
+    C_FACES,
+) = range(16)
+N_CFG = 16
 # Chatter statistics per block (int64 array `chat`, state): touching now (a closed contact in
 # this step; scratch, cleared at the end of the step), touching in the previous step, steps in
 # flight, flights begun (touching → not touching), tracked (had a closed contact at step 0).
@@ -326,7 +327,8 @@ def contact_forces(
         ``C_LOCK`` ≠ 0: friction locked (the settle of :meth:`DemSolver.equilibrate`): a step
         that would slip stays elastic, τ = τ_old + ks Δus, the law state and failed flag are
         kept; ``C_TOL``: the detection tolerance (a lifted face turns into a corner over half of
-        it, :mod:`rockdem.contact.face`).
+        it, :mod:`rockdem.contact.face`); ``C_FACES`` ≠ 0: face contacts share a spring bed
+        (off in scenes with bonds).
     chat : (n_blocks, N_CHAT) int64
         Column CH_TOUCH set to 1 for every block with a closed contact (chatter statistics).
 
@@ -349,6 +351,7 @@ def contact_forces(
     has_bonds = bonds[RK.B_PAIRS].shape[0] > 0
     handover = 0.0
     locked = cfg[C_LOCK] != 0.0
+    faces = cfg[C_FACES] != 0.0
     blend = 0.5 * cfg[C_TOL]
     openings = 0
     n_closed = 0
@@ -361,7 +364,7 @@ def contact_forces(
     ov1 = 0.0
     ov2 = 0.0
     for c in range(n):
-        if c == group_end:
+        if faces and c == group_end:
             f1, f2, group_end = face_ends(n, cint, cgeo, c)
             if f1 >= 0:
                 ok, ov1, ov2, _u = _face_setup(
@@ -518,7 +521,7 @@ def contact_forces(
 
 
 @njit(cache=True)
-def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params, size, tol):
+def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params, size, tol, faces):
     """Elastic energy stored in the contact springs (J per m thickness): Σ over closed
     contacts of L × ``elastic_energy_density(law, σn, τ)`` — the same sum, in the same order,
     that a step's contact loop would form from the history it just wrote — except that the
@@ -533,13 +536,15 @@ def contact_elastic_energy(n, cint, cgeo, chist, cflag, joint_law, params, size,
     joint_law : (n_joints,) int64 ; params : (n_joints, PARAM_WIDTH) float64
     size : (n_blocks,) float64 ; tol : float
         Block sizes (m) and the detection tolerance (m), as in :func:`contact_forces`.
+    faces : bool
+        Face contacts share a spring bed (``cfg[C_FACES]``).
     """
     elastic = 0.0
     group_end = 0
     f1 = -1
     f2 = -1
     for c in range(n):
-        if c == group_end:
+        if faces and c == group_end:
             f1, f2, group_end = face_ends(n, cint, cgeo, c)
             if f1 >= 0:
                 j = cint[f1, CI_JOINT]
@@ -963,7 +968,7 @@ def run_chunk(
             acc[A_MEAN_FORCE] = bonds[RK.B_HANDOVER][1] / n_carrying if n_carrying > 0 else 0.0
         if isim[I_STEP] == 0:
             acc[A_ELASTIC] = contact_elastic_energy(
-                nc, nint, ngeo, nhist, nflag, joint_law, params, size, tol
+                nc, nint, ngeo, nhist, nflag, joint_law, params, size, tol, cfg[C_FACES] != 0.0
             )
             # The initial elastic energy is that of the state before this first update: what the
             # update released (a settled start's locked shear stress above its strength drops

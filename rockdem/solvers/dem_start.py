@@ -20,7 +20,7 @@ run from there:
    / mean contact force) is below ``ratio`` (1e-5, UDEC's default solve ratio). Tension, bonds
    breaking in tension, water and bolts act as in the run. The blocks move by their elastic
    settlement (µm for rock joints).
-3. **Slip phase**: as many steps as the settle took (200 … 5000) with the joints' real
+3. **Slip phase**: :data:`SLIP_STEPS` (200) steps with the joints' real
    strength, no local damping and normal contact damping 0.5 of critical: a contact whose locked shear stress is above its strength drops to it
    here, under damping, instead of at the release, where the drop would ring the undamped
    normal springs around it (a block wedged between two sliding joints then chatters). A block
@@ -76,10 +76,10 @@ SETTLE_MAX_STEPS = 200_000
 SETTLE_WARMUP = 10
 #: Consecutive chunks of rising kinetic energy that mark a mechanism.
 KE_RISES = 5
-#: Steps of the damped phase with the real friction after the locked settle: as many as the
-#: settle took, within these bounds.
-SLIP_MIN_STEPS = 200
-SLIP_MAX_STEPS = 5000
+#: Steps of the damped phase with the real friction after the locked settle: enough for the
+#: normal contact damping below to remove the ringing (a contact period is ~ π / dt_safety
+#: steps at most), short enough that sliding blocks move little (their motion is discarded).
+SLIP_STEPS = 200
 #: Normal contact damping (fraction of critical) of the slip phase, which has no local damping:
 #: local damping acts at the centroids and would leave a sliding block with the normal-force
 #: distribution of a damped moment balance (measured: +1.4 … 2.9 % runout on squat blocks).
@@ -326,7 +326,7 @@ def prepare_start(solver) -> dict:
     # for ever without damping (measured: a block wedged between two sliding joints then
     # chatters, 60 % of its steps in flight). A second damped phase with the joints' real
     # strength lets those contacts take their sliding forces first; its motion is discarded.
-    n2 = int(min(max(report["steps"], SLIP_MIN_STEPS), SLIP_MAX_STEPS))
+    n2 = SLIP_STEPS
     slip = equilibrate(
         solver,
         hold=free & ~supported,
