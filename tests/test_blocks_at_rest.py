@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.contact.face import face_forces
@@ -17,8 +18,6 @@ from rockdem.io.scene_toml import scene_from_dict
 from rockdem.model import build_model
 from rockdem.solvers import dem_kernels as K
 from rockdem.solvers.dem import DemSolver
-
-from helpers import block, coulomb, rect, scene
 
 L1 = L2 = 1.0  # m: the two end contacts of a face of D = 2 m
 H = 0.01  # m: blend width

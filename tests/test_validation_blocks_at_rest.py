@@ -19,7 +19,9 @@ pytestmark = pytest.mark.validation
 
 VALIDATION_DIR = Path(__file__).resolve().parents[1] / "validation"
 sys.path.insert(0, str(VALIDATION_DIR))
-_spec = importlib.util.spec_from_file_location("blocks_at_rest", VALIDATION_DIR / "blocks_at_rest.py")
+_spec = importlib.util.spec_from_file_location(
+    "blocks_at_rest", VALIDATION_DIR / "blocks_at_rest.py"
+)
 br = importlib.util.module_from_spec(_spec)
 sys.modules[_spec.name] = br
 _spec.loader.exec_module(br)

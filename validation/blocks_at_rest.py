@@ -132,8 +132,9 @@ def active_passive_scene(duration: float, **solver) -> rockdem.Scene:
         scene=rockdem.SceneInfo(name="active_passive", gravity=(0.0, -G)),
         materials=mats,
         joints=[
-            rockdem.Joint(name="default", law="coulomb", params={"kn": 1e10, "ks": 1e10,
-                                                                 "friction": 30.0}),
+            rockdem.Joint(
+                name="default", law="coulomb", params={"kn": 1e10, "ks": 1e10, "friction": 30.0}
+            ),
             joint("base_a", AP["phi_a"], ["ra", "fa"]),
             joint("base_b", AP["phi_b"], ["rb", "fb"]),
             joint("interface", AP["phi_i"], ["ra", "rb"]),

@@ -499,9 +499,7 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             "residual is first order in dt",
         )
     )
-    r = run(
-        30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE, start="as-placed"
-    )
+    r = run(30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE, start="as-placed")
     rows += slide_checks(
         r,
         30.0,

@@ -60,9 +60,9 @@ def _one_open(w1, w2, l1, l2, blend):
     lbar = 0.5 * (l1 + l2)
     span = w1 - w2
     bed = 2.0 * lbar * w1 * w1 * w1 / (6.0 * span) + 0.25 * (l1 - l2) * w1 * w1
-    f1_bed = 2.0 * lbar * w1 * w1 * (2.0 * w1 - 3.0 * w2) / (6.0 * span * span) + 0.5 * (
-        l1 - l2
-    ) * w1
+    f1_bed = (
+        2.0 * lbar * w1 * w1 * (2.0 * w1 - 3.0 * w2) / (6.0 * span * span) + 0.5 * (l1 - l2) * w1
+    )
     f2_bed = 2.0 * lbar * w1 * w1 * w1 / (6.0 * span * span)
     corner = 0.5 * l1 * w1 * w1
     s, ds = _smooth(w2, blend)

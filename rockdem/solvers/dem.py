@@ -56,7 +56,7 @@ STATE_VERSION = 3  # 2: water, bolt and bond state added; 3: chatter statistics,
 # State arrays whose shapes are fixed by the model (restored in place).
 _FIXED_ARRAYS = (
     "pos", "vel", "vmid", "ref_pos", "core_world", "sim", "isim", "acc", "cfg", "lacc",
-    "bolt_state", "chat", "pos0",
+    "bolt_state", "chat", "pos0", "bolt_dp0",
 )  # fmt: skip
 
 
@@ -168,6 +168,9 @@ class DemSolver:
         self.loads = L.build_load_arrays(model, K.KE_FACTOR)
         self.lacc = self.loads.lacc
         self.bolt_state = self.loads.bolt_state
+        # Plastic elongation of each bolt at the start of the run (a settled start may have
+        # yielded it): bolt_forces() reports the elongation since, as the ledger's plastic work.
+        self.bolt_dp0 = np.zeros(len(self.bolt_state))
         # The interval being advanced: its end time and the steps still to take (a paused
         # advance() continues with the same Δt, so pausing never changes the results).
         self._target = math.nan
@@ -638,7 +641,7 @@ class DemSolver:
             name: {
                 "axial_force": float(st[i, BS_N] * bolts.spacing[i]),
                 "shear_force": float(st[i, BS_S] * bolts.spacing[i]),
-                "plastic_elongation": float(current[i]),
+                "plastic_elongation": float(current[i] - self.bolt_dp0[i]),
             }
             for i, name in enumerate(bolts.names)
         }

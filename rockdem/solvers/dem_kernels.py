@@ -42,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from rockdem.contact.broadphase import find_pairs, piece_boxes
+from rockdem.contact.face import face_forces
 from rockdem.contact.history import carry_history
 from rockdem.contact.layout import (
     CF_FAILED,
@@ -54,10 +55,10 @@ from rockdem.contact.layout import (
     CG_NY,
     CG_PX,
     CG_PY,
+    CH_LAW,
     CH_SN,
     CH_SV,
     CH_TS,
-    CH_LAW,
     CI_BLOCK_A,
     CI_BLOCK_B,
     CI_JOINT,
@@ -65,7 +66,6 @@ from rockdem.contact.layout import (
     CI_PAIR,
     KIND_EDGE,
 )
-from rockdem.contact.face import face_forces
 from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import STATE_SLIP, STATE_STICK, strength
@@ -711,7 +711,7 @@ def needs_rebuild(pos, ref_pos, radius, kind, half_margin):
 
 
 @njit(cache=True)
-def _undo_step(pos, vel, vmid, acc, bak, acc_bak, blocks_moved):
+def _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, blocks_moved):
     """Restore the state saved at the start of the step (after a failed check)."""
     if blocks_moved:
         pos[:, :] = bak[0]
@@ -950,7 +950,7 @@ def run_chunk(
         )  # fmt: skip
         if bad != -1:
             c = bad if bad >= 0 else -2 - bad
-            _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
+            _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, False)
             isim[I_BAD] = nint[c, CI_BLOCK_A]
             isim[I_BAD2] = nint[c, CI_BLOCK_B]
             return (NO_LAW if bad >= 0 else UNSTABLE_NAN), swapped
@@ -958,7 +958,7 @@ def run_chunk(
         # undo on failure). A point index is returned when its stress is not finite.
         bad = RK.bond_step(bonds, pos, frc, sim[S_TIME], isim[I_STEP])
         if bad >= 0:
-            _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
+            _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, False)
             isim[I_BAD] = bonds[RK.B_A][bad]
             isim[I_BAD2] = bonds[RK.B_B][bad]
             diag[D_LIMIT] = -1.0  # marks a bond (not a contact) for the message
@@ -977,7 +977,7 @@ def run_chunk(
             acc[A_CLOSED0] = acc[A_NCLOSED]
         if acc[A_OVL_SIZE_NOW] > cfg[C_OVL_LIMIT]:
             c, ratio = _worst_overlap(nc, nint, ngeo, size)
-            _undo_step(pos, vel, vmid, acc, bak, acc_bak, False)
+            _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, False)
             isim[I_BAD] = nint[c, CI_BLOCK_A]
             isim[I_BAD2] = nint[c, CI_BLOCK_B]
             diag[D_VALUE] = ratio
@@ -1007,7 +1007,7 @@ def run_chunk(
             acc,
         )
         if bad >= 0:
-            _undo_step(pos, vel, vmid, acc, bak, acc_bak, True)
+            _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, True)
             isim[I_BAD] = bad
             isim[I_BAD2] = -1
             return UNSTABLE_NAN, swapped
@@ -1015,7 +1015,7 @@ def run_chunk(
         if not (acc[A_KINETIC] <= limit):
             b, _e = _most_kinetic(vel, mass3, kind)
             ke = acc[A_KINETIC]
-            _undo_step(pos, vel, vmid, acc, bak, acc_bak, True)
+            _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, True)
             isim[I_BAD] = b
             isim[I_BAD2] = -1
             diag[D_VALUE] = ke

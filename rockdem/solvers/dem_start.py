@@ -17,15 +17,16 @@ run from there:
    the joints' *friction locked* — a contact that would slip stays elastic, so no block slides
    during the settle and nothing is dissipated by friction that the run should dissipate — and
    Cundall's local damping (0.8), until the unbalanced-force ratio (largest out-of-balance force
-   / mean contact force) is below ``ratio`` (1e-5, UDEC's default solve ratio). Tension, bonds
-   breaking in tension, water and bolts act as in the run. The blocks move by their elastic
-   settlement (µm for rock joints).
-3. **Slip phase**: :data:`SLIP_STEPS` (200) steps with the joints' real
-   strength, no local damping and normal contact damping 0.5 of critical: a contact whose locked shear stress is above its strength drops to it
-   here, under damping, instead of at the release, where the drop would ring the undamped
-   normal springs around it (a block wedged between two sliding joints then chatters). A block
-   that must slide starts to; its motion (≈ ½ a t² over a few ms) is discarded at the
-   release.
+   / mean contact force) is below ``ratio`` (1e-5, UDEC's default solve ratio). Tension,
+   water and bolts act as in the run. The blocks move by their elastic settlement (µm for rock
+   joints).
+3. **Slip phase**: :data:`SLIP_STEPS` (200) steps with the joints' real strength, no local
+   damping and normal contact damping 0.5 of critical: a contact whose locked shear stress is
+   above its strength drops to it here, under damping, instead of at the release, where the
+   drop would ring the undamped normal springs around it (a block wedged between two sliding
+   joints then chatters). A block that must slide starts to; its motion (≈ ½ a t² over a few
+   ms) is discarded at the release (a bolt that yielded meanwhile keeps its plastic
+   elongation; the summary counts elongation and plastic work from the release).
 4. **Release**: time, step count, energy ledger and chatter statistics restart from zero, the
    contacts keep the normal and shear stresses of the settle (they are the initial stresses of
    the run), every block gets its initial velocity (``velocity``, ``omega``; zero by default)
@@ -84,7 +85,6 @@ SLIP_STEPS = 200
 #: local damping acts at the centroids and would leave a sliding block with the normal-force
 #: distribution of a damped moment balance (measured: +1.4 … 2.9 % runout on squat blocks).
 SLIP_NORMAL_DAMPING = 0.5
-
 
 
 def _no_motion() -> MotionTables:
@@ -268,6 +268,7 @@ def release(solver) -> None:
         # bookkeeping afresh (their plastic work is counted from the release).
         pending = st[:, BS_STEP] == last
         st[pending, BS_DP] = st[pending, BS_DP_TRIAL]
+        s.bolt_dp0[:] = st[:, BS_DP]
         st[:, BS_W] = 0.0
         st[:, BS_W_TRIAL] = 0.0
         st[:, BS_STEP] = -2.0
