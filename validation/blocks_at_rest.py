@@ -27,8 +27,10 @@ B down). Force balance of each block along and across its base, with the joint f
 joint's friction a_A would be 1.2913 m/s² (+12 %), so the 2 % tolerance sees it. Checked at
 1 s and 1.5 s (A's centroid stays over F1, its corner above F2). With ψA = 45° … 50° (φA = 30°)
 the same undamped pair develops a frictional wedge flutter — A in flight 20–70 % of its steps
-in short flights, a_A off by up to 4 % — which the verdict reports as poor (chatter); normal
-contact damping 0.05 removes it.
+in short flights, a_A off by up to 4 % — which the verdict reports as poor (chatter), and so
+does this geometry with A's face raised to 5.5 m (a_A −1.3 % at 1 s); normal contact damping
+0.05 removes it. The case shows the joint's friction is transmitted; it does not show that every
+undamped frictional wedge is free of flutter.
 """
 
 from __future__ import annotations
