@@ -476,22 +476,23 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             "bounces and ratchets down (the verdict calls it poor: chatter)",
         )
     )
-    r = run(*STICK_ROW, window, kn=1e11, start="as-placed")
+    r = run(*STICK_ROW, window, kn=1e11)
     rows.append(
         stick_check(
             r,
-            "30/35 stick, kn = ks 1e11, as placed",
+            "30/35 stick, kn = ks 1e11",
             window,
             limit,
             gate=False,
-            note="creep rate ∝ k^-1/2 (slip per normal cycle ∝ 1/k, cycles ∝ k^1/2)",
+            note="started as placed it crept at a rate ∝ k^-1/2 (slip per normal cycle ∝ 1/k, "
+            "cycles ∝ k^1/2); from the default start nothing rings",
         )
     )
-    r = run(*STICK_ROW, window, dt_safety=0.1, start="as-placed")
+    r = run(*STICK_ROW, window, dt_safety=0.1)
     rows.append(
         stick_check(
             r,
-            "30/35 stick, dt_safety 0.1, as placed",
+            "30/35 stick, dt_safety 0.1",
             window,
             limit,
             gate=False,
@@ -499,23 +500,24 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             "residual is first order in dt",
         )
     )
-    r = run(30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE, start="as-placed")
+    r = run(30.0, 20.0, max(times), cohesion=C_SLIDE, residual_cohesion=C_SLIDE)
     rows += slide_checks(
         r,
         30.0,
         20.0,
         times,
-        f"c = c_r = {C_SLIDE / 1e3:g} kPa, T = 0, as placed",
+        f"c = c_r = {C_SLIDE / 1e3:g} kPa, T = 0",
         cohesion=C_SLIDE,
         gate=False,
-        note="T = 0: the contacts open in the troughs of the undamped normal "
+        note="(was FAIL started as placed) T = 0: the contacts opened in the troughs of the "
+        "undamped normal "
         "vibration, where τ = 0, so the cohesion acts only part of the time",
     )
-    r = run(30.0, 20.0, window, cohesion=C_STICK, start="as-placed")
+    r = run(30.0, 20.0, window, cohesion=C_STICK)
     rows.append(
         stick_check(
             r,
-            f"c = {C_STICK / 1e3:g} kPa, T = 0 stick, as placed",
+            f"c = {C_STICK / 1e3:g} kPa, T = 0 stick",
             window,
             limit,
             gate=False,
@@ -528,18 +530,18 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
         20.0,
         window,
         cohesion=C_STATIC,
-        start="as-placed",
         **dict(tension=BOND_TENSION, residual_tension=BOND_TENSION),
     )
     ratio = C_STATIC * AREA / (MASS * acceleration(30, 20))
     rows.append(
         stick_check(
             r,
-            f"c = {C_STATIC / 1e3:g} kPa, T = 1 MPa stick, as placed",
+            f"c = {C_STATIC / 1e3:g} kPa, T = 1 MPa stick",
             window,
             limit,
             gate=False,
-            note=f"static criterion met (c A / (m a0) = {ratio:.1f}) but c + σn tan φ is below "
+            note=f"static criterion met (c A / (m a0) = {ratio:.1f}); started as placed c + σn "
+            "tan φ was below "
             "the dynamic shear peak of the sudden start: the bond breaks",
         )
     )
