@@ -712,7 +712,9 @@ def needs_rebuild(pos, ref_pos, radius, kind, half_margin):
 
 @njit(cache=True)
 def _undo_step(chat, pos, vel, vmid, acc, bak, acc_bak, blocks_moved):
-    """Restore the state saved at the start of the step (after a failed check)."""
+    """Restore the state saved at the start of the step (after a failed check); the touch
+    flags the failed step's contacts set are cleared (chatter statistics)."""
+    chat[:, CH_TOUCH] = 0
     if blocks_moved:
         pos[:, :] = bak[0]
         vel[:, :] = bak[1]
