@@ -521,7 +521,8 @@ def diagnostic_rows(quick: bool = False) -> list[Check]:
             window,
             limit,
             gate=False,
-            note="T = 0: the bond breaks at step 1 (a round-off gap of 1e-15 m gives "
+            note="started as placed with T = 0 the bond broke at step 1 (a round-off gap of "
+            "1e-15 m gives "
             "σn < 0 = −T), then c_r = 0",
         )
     )
