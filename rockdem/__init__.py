@@ -41,6 +41,7 @@ from rockdem.scene import (  # noqa: E402
     Solver,
     Water,
 )
+from rockdem.scene_stages import Stage  # noqa: E402
 
 
 def run(scene, out=None, progress=None, resume=False, allow_large=False):
@@ -48,7 +49,8 @@ def run(scene, out=None, progress=None, resume=False, allow_large=False):
 
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``);
     ``allow_large=True`` runs a scene above the step or block limits of :mod:`rockdem.limits`
-    (as ``rockdem run --allow-large``).
+    (as ``rockdem run --allow-large``). A scene with ``[[stage]]`` tables runs stage by stage
+    (:func:`rockdem.stages.run_stages`) and returns a :class:`rockdem.stages.StagedResult`.
     """
     from rockdem.runner import run as _run
 
@@ -83,6 +85,7 @@ __all__ = [
     "Seismic",
     "Solver",
     "SolverError",
+    "Stage",
     "UnstableRunError",
     "Water",
     "factor_of_safety",

@@ -123,6 +123,25 @@ def _print_summary(s: dict) -> None:
             print(f"    {note}")
 
 
+def _print_staged(s: dict) -> None:
+    """One line per stage of a staged run (rockdem.stages), then the analysis total."""
+    print(
+        f"{s['scene']}: {s['status']}: {s['stages_run']} of {s['n_stages']} stages, "
+        f"t = {s['time']:.6g} s in all, {s['steps']} steps ({s['wall_time_s']:.2f} s wall)"
+    )
+    for r in s["stages"]:
+        eq = r.get("equilibrium_reached")
+        what = {True: "equilibrium", False: "NOT at equilibrium"}.get(eq, r["status"])
+        if r["status"] == "unstable":
+            what = "unstable"
+        removed = f", removed {len(r['removed'])} blocks" if r["removed"] else ""
+        print(
+            f"  stage {r['index']} '{r['name']}' ({r['solve']}): {what} at t = {r['time']:.6g} s, "
+            f"{r['steps']} steps, unbalanced ratio {r['unbalanced_ratio']:.3g}{removed}; "
+            f"accuracy: {r['accuracy']} -> {r['folder']}/"
+        )
+
+
 def _scene_after_joints(parser: argparse.ArgumentParser, args) -> None:
     """``rockdem fos --joints a b SCENE``: argparse gives SCENE to ``--joints`` (greedy
     ``nargs="+"``); take it back when no scene was given and the last name is a scene file
@@ -206,7 +225,7 @@ def _main(args) -> int:
         )
         return 3
     if not args.quiet:
-        _print_summary(s)
+        (_print_staged if s.get("staged") else _print_summary)(s)
         print(f"  outputs in {out}/")
     return 0
 
