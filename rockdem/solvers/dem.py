@@ -264,6 +264,14 @@ class DemSolver:
         run starts from there. Returns (and keeps in ``start_info``) the summary's report."""
         from rockdem.solvers.dem_start import prepare_start
 
+        if getattr(self, "start_pos", None) is not None:
+            # A later stage of a staged analysis (rockdem.stages) continues the previous
+            # stage's state: nothing to settle.
+            self.start_info = {
+                "start": "previous stage",
+                "requested": self.model.scene.solver.start,
+            }
+            return self.start_info
         t0 = wallclock.perf_counter()
         self.start_info = prepare_start(self)
         self.compute_seconds += wallclock.perf_counter() - t0
