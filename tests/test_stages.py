@@ -128,13 +128,13 @@ duration = 0.2
     for col in ("x", "y", "rotation", "vx", "vy", "omega"):
         assert np.array_equal(hb.columns[col][0], ha.columns[col][-1])
     # Each stage has its own energy ledger, starting at the stage: stage b's balance residual
-    # is the single run's residual accumulated over [0.2, 0.4] s (the rocking of the as-placed
-    # block leaves ~1e-3 J of integration error: issue 12), to 1e-6 J.
+    # is the single run's residual accumulated over [0.2, 0.4] s, to 1e-6 J (since issue 12's
+    # settled start and consistent face contacts the block no longer rocks: both are ~1e-11 J;
+    # the as-placed block's rocking used to leave ~1e-3 J).
     half = rockdem.run(
         _scene(_incline().replace("duration = 2.0", "duration = 0.2"), tmp_path, "h.toml")[1]
     )
     grown = one.summary["energy"]["residual"] - half.summary["energy"]["residual"]
-    assert abs(grown) > 1e-4
     assert two.stages[1].summary["energy"]["residual"] == pytest.approx(grown, abs=1e-6)
     assert two.stages[0].summary["energy"]["residual"] == half.summary["energy"]["residual"]
 
