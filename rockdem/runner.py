@@ -297,6 +297,10 @@ def run(
             check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
     except SceneError as err:
         raise with_source(err, scene.source) from None
+    if not resume and hasattr(solver, "prepare_start"):
+        # [solver] start: settle the blocks at rest before the first step (a resumed run
+        # restores the settled state from its checkpoint).
+        solver.prepare_start()
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
