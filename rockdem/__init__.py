@@ -48,8 +48,12 @@ def run(scene, out=None, progress=None, resume=False):
 
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``).
     """
+    import os
+
     from rockdem.runner import run as _run
 
+    if out is not None and not isinstance(out, str | os.PathLike):
+        raise RockdemError(f"out must be a folder path (str or os.PathLike) or None, got {out!r}")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     return _run(scene, out=out, progress=progress, resume=resume)

@@ -273,8 +273,18 @@ def _reducible(scene: Scene, joints) -> list[int]:
     names = [j.name for j in scene.joints]
     if not names:
         raise FosError(f"{scene.source or 'scene'}: the scene has no [[joint]] to weaken")
+    if isinstance(joints, str):
+        joints = [joints]  # one name, not its letters
+    elif joints is not None and not isinstance(joints, list | tuple):
+        raise FosError(
+            f"{scene.source or 'scene'}: joints must be a list of [[joint]] names, got {joints!r}"
+        )
     chosen = list(names) if not joints else list(joints)
     for n in chosen:
+        if not isinstance(n, str):
+            raise FosError(
+                f"{scene.source or 'scene'}: joints must be [[joint]] names (strings), got {n!r}"
+            )
         if n not in names:
             raise FosError(
                 f"{scene.source or 'scene'}: joint {n!r} (--joints) is not defined; defined "
@@ -494,8 +504,9 @@ def factor_of_safety(
     ----------
     scene : Scene or str or Path
         The slope (a scene file is loaded).
-    joints : list of str, optional
-        Names of the ``[[joint]]`` tables to weaken (default: all).
+    joints : list of str or str, optional
+        Names of the ``[[joint]]`` tables to weaken (default: all); one name may be given as
+        a string.
     solver : {"dem", "dda"}, optional
         Default: the scene's ``[solver] method`` (which must then be dem or dda).
     tolerance : float, optional

@@ -97,6 +97,11 @@ class Model:
     water: object = None
     #: rockdem.physics.bolts.BoltTable of the [[bolt]] tables (None without bolts).
     bolts: object = None
+    #: Local origin (m, world frame): every coordinate of the model and of its solvers (block
+    #: centroids, positions, contact points, water surface, bolt ends) is relative to it;
+    #: outputs add it back. (0, 0) unless the scene lies far from the world origin
+    #: (:func:`local_origin`).
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     @property
     def max_stiffness(self) -> float:
@@ -260,8 +265,73 @@ def build_model(scene: Scene) -> Model:
         raise with_source(err, scene.source) from None
 
 
+#: A scene whose coordinates reach farther than this from the world origin (m) is modelled in
+#: coordinates relative to the centre of its bounding box: at UTM coordinates (~5e6 m) a step's
+#: displacement would otherwise be rounded to ulp(5e6) ≈ 1e-9 m, and the DEM's integrated
+#: positions would drift by that much every step (1e-4 of a toppling column's motion, 1e-3 for
+#: a 2 mm block at 4e4 m). Below it the rounding is < 2e-12 m and the model keeps the user's
+#: coordinates (solver positions can be compared with the scene's directly).
+LOCAL_ORIGIN_BEYOND = 1e4
+
+
+def local_origin(scene: Scene) -> np.ndarray:
+    """The model's local origin (m): the centre of the bounding box of every block, domain and
+    mesh polygon when some coordinate exceeds :data:`LOCAL_ORIGIN_BEYOND`, else (0, 0)."""
+    polys = [b.vertices for b in scene.blocks] + [m.region for m in scene.meshes]
+    if scene.domain is not None:
+        polys.append(scene.domain.vertices)
+    pts = np.concatenate([np.asarray(p, dtype=np.float64) for p in polys]) if polys else None
+    if pts is None or float(np.max(np.abs(pts))) <= LOCAL_ORIGIN_BEYOND:
+        return np.zeros(2)
+    return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+
+
+def translated(scene: Scene, offset) -> Scene:
+    """A copy of ``scene`` with every coordinate (block, domain and mesh vertices, load
+    regions, jointset origins, the water surface, bolt ends) minus ``offset`` (m). The tables
+    are copied, not re-validated (a translation keeps them valid)."""
+    import copy
+
+    ox, oy = float(offset[0]), float(offset[1])
+
+    def pts(vertices):
+        return tuple((x - ox, y - oy) for x, y in vertices)
+
+    def moved(table, **changes):
+        t = copy.copy(table)
+        for key, value in changes.items():
+            setattr(t, key, value)
+        return t
+
+    out = copy.copy(scene)
+    out.blocks = [moved(b, vertices=pts(b.vertices)) for b in scene.blocks]
+    if scene.domain is not None:
+        out.domain = moved(scene.domain, vertices=pts(scene.domain.vertices))
+    out.jointsets = [moved(j, origin=(j.origin[0] - ox, j.origin[1] - oy)) for j in scene.jointsets]
+    out.meshes = [moved(m, region=pts(m.region)) for m in scene.meshes]
+    out.loads = [
+        moved(ld, region=pts(ld.region)) if ld.region is not None else ld for ld in scene.loads
+    ]
+    if scene.water is not None:
+        out.water = moved(scene.water, surface=pts(scene.water.surface))
+    out.bolts = [
+        moved(b, a=(b.a[0] - ox, b.a[1] - oy), b=(b.b[0] - ox, b.b[1] - oy)) for b in scene.bolts
+    ]
+    return out
+
+
 def _build_model(scene: Scene) -> Model:
     scene.validate()
+    origin = local_origin(scene)
+    if np.any(origin):
+        model = _build_local_model(translated(scene, origin))
+        model.scene = scene
+        model.origin = origin
+        return model
+    return _build_local_model(scene)
+
+
+def _build_local_model(scene: Scene) -> Model:
     material_names = [m.name for m in scene.materials]
     density = {m.name: m.density for m in scene.materials}
     geoms, mats, kinds = _geometries(scene)

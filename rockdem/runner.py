@@ -72,16 +72,29 @@ def _merge_times(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
     return t[keep]
 
 
-def _world_outline(blocks, pos) -> np.ndarray:
-    """World coordinates of every block outline, (n_outline, 2)."""
+def _world_outline(blocks, pos, origin=(0.0, 0.0)) -> np.ndarray:
+    """World coordinates of every block outline, (n_outline, 2), for positions ``pos`` relative
+    to the model's ``origin``."""
     out = np.empty_like(blocks.outline_vertices)
     for b in range(blocks.n_blocks):
         s, e = blocks.outline_offsets[b], blocks.outline_offsets[b + 1]
         c, sn = math.cos(pos[b, 2]), math.sin(pos[b, 2])
         v = blocks.outline_vertices[s:e]
-        out[s:e, 0] = pos[b, 0] + c * v[:, 0] - sn * v[:, 1]
-        out[s:e, 1] = pos[b, 1] + sn * v[:, 0] + c * v[:, 1]
+        out[s:e, 0] = (pos[b, 0] + c * v[:, 0] - sn * v[:, 1]) + origin[0]
+        out[s:e, 1] = (pos[b, 1] + sn * v[:, 0] + c * v[:, 1]) + origin[1]
     return out
+
+
+def _non_finite(values: dict, names: list) -> str | None:
+    """``"'column' of block 'name' = value"`` for the first non-finite history value, or None."""
+    for key, col in values.items():
+        a = np.asarray(col, dtype=np.float64)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            block = names[k] if a.ndim == 1 and k < len(names) else f"#{k}"
+            return f"'{key}' of block '{block}' = {a.flat[k]}"
+    return None
 
 
 def _solver_outline(solver) -> np.ndarray:
@@ -89,8 +102,18 @@ def _solver_outline(solver) -> np.ndarray:
     has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
     outline = getattr(solver, "world_outline", None)
     if outline is not None:
-        return outline()
-    return _world_outline(solver.model.blocks, solver.pos)
+        return outline() + solver.model.origin
+    return _world_outline(solver.model.blocks, solver.pos, solver.model.origin)
+
+
+def _history_columns(solver) -> dict:
+    """``solver.state_columns()`` with x, y in world coordinates (the solver's are relative to
+    the model's origin, see :func:`rockdem.model.local_origin`)."""
+    values = solver.state_columns()
+    ox, oy = solver.model.origin
+    if ox or oy:
+        values = {**values, "x": values["x"] + ox, "y": values["y"] + oy}
+    return values
 
 
 class _Frames:
@@ -169,7 +192,7 @@ class _Frames:
             cname = f"contacts_{k:04d}.vtu"
             write_point_frame(
                 self.folder / cname,
-                c["point"],
+                np.asarray(c["point"]).reshape(-1, 2) + solver.model.origin,
                 {
                     "force": c["force"],
                     "normal": c["normal"],
@@ -292,16 +315,30 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     rows: dict[str, list] = {c: [] for c in columns}
     appender = HistoryAppender(folder, names, columns) if folder else None
 
-    def record(t: float, is_frame: bool, is_hist: bool) -> None:
+    guard: list[str] = []  # why the state was not finite (the last guard before writing)
+
+    def record(t: float, is_frame: bool, is_hist: bool) -> bool:
+        """Write the state at ``t``; False (nothing written) if it is not finite."""
+        values = _history_columns(solver)
+        bad = _non_finite(values, names)
+        if bad is None and is_frame and not np.isfinite(_solver_outline(solver)).all():
+            bad = "a block outline"
+        if bad is not None:
+            last = f"t = {times[-1]:.6g} s" if times else "none"
+            guard.append(
+                f"the state became non-finite at t = {t:.6g} s ({bad}); nothing of it was "
+                f"written: the outputs end at the last good state ({last})"
+            )
+            return False
         if is_hist:
             times.append(t)
-            values = solver.state_columns()
             for key in rows:
                 rows[key].append(values[key])
             if appender is not None:
                 appender.append(t, values)
         if is_frame:
             frames.write(solver, t)
+        return True
 
     n_checkpoints = 0
     checkpoint_s = 0.0
@@ -359,8 +396,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         resumed_from = solver.steps
     elif appender is not None:
         appender.start()
-    if ckpt is None:
-        record(0.0, True, True)
+    if ckpt is None and not record(0.0, True, True):
+        status, message, finished = K.UNSTABLE_NAN, guard[0], True
 
     from rockdem.io.progress import Progress
 
@@ -383,25 +420,30 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                     # Unstable or equilibrium: the solver holds the last good state; record it
                     # at its own time (unless that time was just recorded: same state).
                     t_now = solver.time
-                    record(
+                    written = record(
                         t_now,
                         not frames.times or frames.times[-1] != t_now,
                         not times or times[-1] != t_now,
                     )
-                    if status != K.EQUILIBRIUM:
+                    if not written:
+                        status, message = K.UNSTABLE_NAN, guard[0]
+                    elif status != K.EQUILIBRIUM:
                         message = solver.failure_message(status)
                     finished = True
                     break
                 on_hist = bool(np.any(np.abs(hist_times - t_next) <= 1e-9 * interval))
                 on_frame = bool(np.any(np.abs(frame_times - t_next) <= 1e-9 * interval))
-                record(t_next, on_frame, on_hist)
+                if not record(t_next, on_frame, on_hist):
+                    status, message, finished = K.UNSTABLE_NAN, guard[0], True
+                    break
                 k_next += 1
                 bar.update(t_next)
                 if k_next < len(events) and schedule.due(solver.steps):
                     checkpoint(k_next)
                     schedule.reset(solver.steps)
-        if ckpt is None or not bool(ckpt.run["finished"]):
-            # Always one at the end (for an unstable run: the last good state).
+        if (ckpt is None or not bool(ckpt.run["finished"])) and not guard:
+            # Always one at the end (for an unstable run: the last good state). Not after the
+            # non-finite guard: the solver no longer holds a good state to write.
             checkpoint(k_next, done=True)
     except BaseException:
         if appender is not None:
@@ -453,25 +495,35 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         "resumed_from_step": resumed_from,
     }
     summary.update(execution)
+    origin = model.origin
+    final_pos = solver.pos.copy()  # relative to the model's origin
+    final_time = solver.time
+    if guard and times:
+        # The solver's state is not finite: report and draw the last good (recorded) one.
+        final_pos = np.column_stack(
+            [rows["x"][-1] - origin[0], rows["y"][-1] - origin[1], rows["rotation"][-1]]
+        )
+        final_time = times[-1]
     if folder is not None:
         from rockdem.io.results import write_summary_json
 
         appender.publish()
-        if cfg_out.figure:
+        b = model.blocks
+        x0 = np.zeros_like(solver.pos)
+        x0[:, :2] = solver.pos0
+        final_outline = _world_outline(b, final_pos, origin) if guard else _solver_outline(solver)
+        disp = np.hypot(*(final_pos[:, :2] - solver.pos0).T)
+        if cfg_out.figure and np.isfinite(final_outline).all() and np.isfinite(disp).all():
             from rockdem.viz.figures import plot_blocks
 
-            b = model.blocks
-            x0 = np.zeros_like(solver.pos)
-            x0[:, :2] = solver.pos0
-            disp = np.hypot(*(solver.pos[:, :2] - solver.pos0).T)
             plot_blocks(
                 folder / "figure.png",
-                _world_outline(b, x0),
+                _world_outline(b, x0, origin),
                 b.outline_offsets,
-                _solver_outline(solver),
+                final_outline,
                 b.outline_offsets,
                 disp,
-                title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                title=f"{scene.scene.name}: t = {final_time:.4g} s ({summary['status']})",
                 fixed=b.kind == 1,
             )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None
@@ -484,6 +536,6 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     return Result(
         history=history,
         summary=summary,
-        final_positions=solver.pos.copy(),
+        final_positions=final_pos + np.array([origin[0], origin[1], 0.0]),
         out=str(folder) if folder else None,
     )

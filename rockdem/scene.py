@@ -18,7 +18,7 @@ import difflib
 import math
 import numbers
 import warnings
-from dataclasses import MISSING, dataclass, field
+from dataclasses import MISSING, dataclass, field, is_dataclass
 
 import numpy as np
 
@@ -33,6 +33,22 @@ DDA_PLANES = ("strain", "stress")
 DDA_FIXED_BLOCKS = ("rigid", "points")
 DDA_CG_PRECONDITIONERS = ("jacobi", "sgs")
 DDA_MAX_PENALTY = 1e10
+
+# Physical bounds of the input (docs/scene-format.md, "Bounds"). Each is wider than anything a
+# rock-mechanics model meets by orders of magnitude; a value outside is a unit error or a typo,
+# and it would otherwise end as an overflow, a division by zero or a run of 1e20 steps.
+#: Density (kg/m³): from a tenth of the lightest solid foams (~1 kg/m³) to ~4000 × osmium
+#: (22 600 kg/m³), which leaves room for the density scaling of quasi-static runs.
+DENSITY_RANGE = (0.1, 1e8)
+#: Young's modulus (Pa): from a soft gel (1 kPa) to 100 × diamond (1.2e12 Pa).
+YOUNG_RANGE = (1e3, 1e14)
+#: Duration (s): from 1 ns (wave transit through a millimetre block) to ~300 years (creep).
+DURATION_RANGE = (1e-9, 1e10)
+#: Most explicit steps ``duration / dt`` a scene may ask for (1e12 steps of a one-block model
+#: take about a day; a smaller dt is a unit error).
+MAX_STEPS = 1e12
+#: Largest |gravity| (m/s²): 10 000 g, beyond any geotechnical centrifuge.
+MAX_GRAVITY = 1e5
 
 
 # --------------------------------------------------------------------------- value checks
@@ -67,6 +83,39 @@ def _sequence(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     return list(value) if isinstance(value, list | tuple) else None
+
+
+def _g(v: float) -> str:
+    """``v`` in ``%g`` form or as its repr, whichever is shorter and reads back as ``v`` (a
+    subnormal such as 5e-324 prints as 4.94066e-324 in ``%g``)."""
+    text = f"{v:g}"
+    return min(text, repr(v), key=len) if float(text) == v else repr(v)
+
+
+def _in_range(v: float, key: str, where: str, bounds: tuple[float, float], unit: str, why: str):
+    """``v`` if ``bounds[0] <= v <= bounds[1]``, else a SceneError naming the bounds and why."""
+    lo, hi = bounds
+    if not lo <= v <= hi:
+        raise SceneError(
+            f"key '{key}' = {_g(v)} {unit} is outside the physical range {lo:g} … {hi:g} {unit} "
+            f"({why}; check the units)",
+            where,
+        )
+    return v
+
+
+def _point(value, key: str, where: str) -> tuple[float, float]:
+    """A point [x, y] (m) within the coordinate range of the geometry (|x|, |y| <= 1e9 m)."""
+    from rockdem.geometry.polygon import MAX_COORDINATE
+
+    p = _vector(value, key, where, 2, "m")
+    if max(abs(p[0]), abs(p[1])) > MAX_COORDINATE:
+        raise SceneError(
+            f"key '{key}' = {list(p)} is too far from the origin; expected |x|, |y| <= "
+            f"{MAX_COORDINATE:g} m (check the units)",
+            where,
+        )
+    return p
 
 
 def _vector(value, key: str, where: str, n: int = 2, unit="") -> tuple[float, ...]:
@@ -157,6 +206,12 @@ class SceneInfo:
             raise SceneError("key 'dim' = 3: 3D scenes are not supported yet; expected 2", where)
         if self.gravity is not None:
             self.gravity = _vector(self.gravity, "gravity", where, 2, "m/s²")
+            if math.hypot(*self.gravity) > MAX_GRAVITY:
+                raise SceneError(
+                    f"key 'gravity' = {list(self.gravity)} m/s²; expected |g| <= {MAX_GRAVITY:g} "
+                    "m/s² (10 000 g; check the units)",
+                    where,
+                )
 
 
 @dataclass
@@ -172,8 +227,10 @@ class Material:
         self.name = _name(self.name, "name", "[[material]]")
         where = f"[[material]] '{self.name}'"
         self.density = _number(self.density, "density", where, positive=True, unit="kg/m³")
+        _in_range(self.density, "density", where, DENSITY_RANGE, "kg/m³", "solids: 1 … 22 600")
         if self.young is not None:
             self.young = _number(self.young, "young", where, positive=True, unit="Pa")
+            _in_range(self.young, "young", where, YOUNG_RANGE, "Pa", "soft gel to 100 × diamond")
         if self.poisson is not None:
             self.poisson = _number(self.poisson, "poisson", where)
             if not -1.0 < self.poisson < 0.5:
@@ -426,7 +483,7 @@ class JointSet:
         self.angle = _number(self.angle, "angle", where, unit="deg")
         if self.spacing is not None:
             self.spacing = _number(self.spacing, "spacing", where, positive=True, unit="m")
-        self.origin = _vector(self.origin, "origin", where, 2, "m")
+        self.origin = _point(self.origin, "origin", where)
         self._check_nonpersistent(where)
 
     def _check_nonpersistent(self, where: str) -> None:
@@ -504,7 +561,7 @@ class Water:
                 f"{_show(self.surface)}",
                 where,
             )
-        self.surface = tuple(_vector(p, f"surface[{k}]", where, 2, "m") for k, p in enumerate(seq))
+        self.surface = tuple(_point(p, f"surface[{k}]", where) for k, p in enumerate(seq))
         for k in range(1, len(self.surface)):
             if not self.surface[k][0] > self.surface[k - 1][0]:
                 raise SceneError(
@@ -542,8 +599,8 @@ class Bolt:
     def __post_init__(self):
         self.name = _name(self.name, "name", "[[bolt]]")
         where = f"[[bolt]] '{self.name}'"
-        self.a = _vector(self.a, "a", where, 2, "m")
-        self.b = _vector(self.b, "b", where, 2, "m")
+        self.a = _point(self.a, "a", where)
+        self.b = _point(self.b, "b", where)
         if self.a == self.b:
             raise SceneError(f"keys 'a' and 'b' are the same point {list(self.a)}", where)
         if self.blocks is not None:
@@ -558,7 +615,10 @@ class Bolt:
                     f"key 'blocks' = {list(self.blocks)}: a bolt joins two different blocks",
                     where,
                 )
+        from rockdem.laws.base import STIFFNESS_RANGE
+
         self.stiffness = _number(self.stiffness, "stiffness", where, positive=True, unit="N/m")
+        _in_range(self.stiffness, "stiffness", where, STIFFNESS_RANGE, "N/m", "see [[joint]] kn")
         self.shear_stiffness = _number(
             self.shear_stiffness, "shear_stiffness", where, nonneg=True, unit="N/m"
         )
@@ -788,7 +848,14 @@ class Contact:
         for key in ("rounding", "margin", "tolerance"):
             v = getattr(self, key)
             if v is not None:
-                setattr(self, key, _number(v, key, where, positive=True, unit="m"))
+                v = _number(v, key, where, positive=True, unit="m")
+                from rockdem.geometry.polygon import MAX_COORDINATE
+
+                if v > MAX_COORDINATE:
+                    raise SceneError(
+                        f"key '{key}' = {v:g} m; expected at most {MAX_COORDINATE:g} m", where
+                    )
+                setattr(self, key, v)
         self.max_initial_overlap = _number(
             self.max_initial_overlap, "max_initial_overlap", where, positive=True
         )
@@ -866,8 +933,16 @@ class Solver:
                 where,
             )
         self.duration = _number(self.duration, "duration", where, positive=True, unit="s")
+        _in_range(self.duration, "duration", where, DURATION_RANGE, "s", "1 ns to ~300 years")
         if self.dt is not None:
             self.dt = _number(self.dt, "dt", where, positive=True, unit="s")
+            if self.duration / self.dt > MAX_STEPS:
+                raise SceneError(
+                    f"key 'dt' = {_g(self.dt)} s would take {self.duration / self.dt:.3g} steps "
+                    f"over duration = {self.duration:g} s; expected at most {MAX_STEPS:g} steps, "
+                    f"dt >= {self.duration / MAX_STEPS:g} s (check the units, or omit dt)",
+                    where,
+                )
         self.dt_safety = _number(self.dt_safety, "dt_safety", where, positive=True)
         if self.dt_safety > 1.0:
             raise SceneError(f"key 'dt_safety' = {self.dt_safety:g}; expected 0 < f <= 1", where)
@@ -1090,15 +1165,21 @@ class Scene:
     bolts: list[Bolt] = field(default_factory=list)
     seismic: Seismic | None = None
 
-    def validate(self) -> Scene:
-        """Check types, names, cross references and output counts; return self."""
+    def validate(self, *, recheck: bool = True) -> Scene:
+        """Check types, names, cross references and output counts; return self.
+
+        With ``recheck`` (the default) every table's own checks run again first, so that a
+        value edited after construction (``scene.materials[0].density = -5``) is refused like
+        the same value in a file. (:func:`rockdem.scene_from_dict` skips this for the tables it
+        has just built.)
+        """
         try:
-            self._validate()
+            self._validate(recheck)
         except SceneError as err:
             raise with_source(err, self.source) from None
         return self
 
-    def _validate(self) -> None:
+    def _validate(self, recheck: bool = True) -> None:
         for attr, (cls, many) in _PARTS.items():
             value = getattr(self, attr)
             items = value if many and isinstance(value, list | tuple) else [value]
@@ -1109,6 +1190,8 @@ class Scene:
                     raise SceneError(f"Scene.{attr} must hold {cls.__name__} objects, got {v!r}")
         if self.domain is not None and not isinstance(self.domain, Domain):
             raise SceneError(f"Scene.domain must be a Domain or None, got {self.domain!r}")
+        if recheck:
+            _recheck_tables(self)
         _unique([m.name for m in self.materials], "[[material]]", "material")
         _unique([j.name for j in self.joints], "[[joint]]", "joint")
         _unique([b.name for b in self.blocks], "[[block]]", "block")
@@ -1185,6 +1268,29 @@ class Scene:
         _validate_rbsm_tables(self, materials)
         _validate_slope_loads(self)
         _check_output_counts(self.solver.duration, self.output)
+
+
+def _recheck(table) -> None:
+    """Run a table's own checks again (its ``__post_init__``, which is idempotent), and those of
+    the tables it holds (a motion, damping, checkpoint settings)."""
+    if isinstance(table, Motion) and table.record is not None:
+        # The record was read once (its file need not be there any more); check the table.
+        table.acceleration = _table_rows(table.acceleration, "acceleration", table.where, 3)
+        return
+    table.__post_init__()
+    for attr in ("motion", "damping", "checkpoint"):
+        inner = getattr(table, attr, None)
+        if is_dataclass(inner):
+            _recheck(inner)
+
+
+def _recheck_tables(scene: Scene) -> None:
+    for attr, (_cls, many) in _PARTS.items():
+        for table in getattr(scene, attr) if many else [getattr(scene, attr)]:
+            _recheck(table)
+    for table in (scene.domain, scene.water, scene.seismic):
+        if table is not None:
+            _recheck(table)
 
 
 def _validate_slope_loads(scene: Scene) -> None:

@@ -67,3 +67,47 @@ def test_generated_blocks_keep_the_joint_tags_of_their_faces():
     # d1 (the lower block): three boundary edges (-1) and its top face on joint 'bed' (index 1).
     assert sorted(tags.tolist()) == [-1, -1, -1, 1]
     assert np.isclose(b.area[d1], 4.0)
+
+
+def _thin_top_scene(with_default: bool, thickness: float = 0.2):
+    """Issue 21.4: a 10 m × 10 m domain cut by one horizontal joint ``thickness`` below its top,
+    the lower block fixed. The 0.2 m top slab's rounding is limited to ¼ of its 0.2 m side
+    (0.05 m) while the lower block keeps 1 % of the median edge (0.098 m), so the slab's core
+    corners lie beyond the lower core's top edge: its end contacts are corner–corner, with an
+    arc-centre normal tilted ~18° off the joint face."""
+    joints = [coulomb("bed", friction=10.0)]
+    if with_default:
+        joints.insert(0, coulomb("default", friction=45.0))
+    return rockdem.Scene(
+        scene=rockdem.SceneInfo(name="thin", gravity=(0.0, -9.81)),
+        materials=[rockdem.Material(name="rock", density=2500.0)],
+        joints=joints,
+        domain=rockdem.Domain(
+            name="d", material="rock", vertices=rect(0.0, 0.0, 10.0, 10.0), fixed_blocks=("d1",)
+        ),
+        jointsets=[rockdem.JointSet(joint="bed", angle=0.0, origin=(0.0, 10.0 - thickness))],
+        solver=rockdem.Solver(method="dem", duration=0.002),
+        output=rockdem.Output(figure=False, contacts=False),
+    )
+
+
+def test_thin_slab_on_a_joint_is_not_refused_and_gets_the_sets_law():
+    """Without a default joint the scene used to be refused ("touch but no joint law"); with
+    one, the slab's corner–corner contacts silently got the default law. Every contact between
+    the two blocks must carry the set's joint, and the corner–corner ones must exist (the
+    configuration is the one the fix is about)."""
+    from rockdem.contact.layout import CI_KIND, KIND_CORNER
+
+    for with_default in (False, True):
+        model = build_model(_thin_top_scene(with_default))
+        assert model.blocks.rounding.max() > 1.5 * model.blocks.rounding.min()
+        solver = DemSolver(model)  # raised SceneError "no joint law applies" before the fix
+        n = solver._detect_now()
+        cint = solver.new.cint[:n]
+        joints = {model.joint_names[j] for j in cint[:, CI_JOINT]}
+        assert joints == {"bed"}, (with_default, joints)
+        assert np.any(cint[:, CI_KIND] == KIND_CORNER)
+    # And it runs: the slab stays on its joint (friction 10° on a level face).
+    result = rockdem.run(_thin_top_scene(False))
+    assert result.status == "completed"
+    assert abs(result.history["d2"]["y"][-1] - result.history["d2"]["y"][0]) < 1e-4

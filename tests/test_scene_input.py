@@ -11,6 +11,8 @@ offending value, what was expected), and the CLI prints one ``error:`` line and 
 from __future__ import annotations
 
 import copy
+import io
+import json
 import math
 import pathlib
 import re
@@ -278,6 +280,70 @@ LOAD_CASES = [
         "vertex-inf",
         v((TOP_VERTS, TOP_VERTS.replace("[2.0, 2.0]", "[2.0, inf]"))),
         ["[[block]] 'top'", "vertices[2][1]", "inf"],
+    ),
+    # --- issue 21: hostile magnitudes (coordinates, denormals, nesting, physical bounds) -----
+    (
+        "vertices-1e300",
+        v(
+            (
+                TOP_VERTS,
+                "vertices = [[1e300, 1e300], [2e300, 1e300], [2e300, 2e300], [1e300, 2e300]]",
+            )
+        ),
+        ["[[block]] 'top'.vertices", "vertices[0]", "too far from the origin", "1e+09 m"],
+    ),
+    (
+        "vertices-one-huge",
+        v(("[4.0, 0.0], [4.0, 1.0]", "[4e300, 0.0], [4e300, 1.0]")),
+        ["[[block]] 'base'.vertices", "vertices[1]", "too far from the origin"],
+    ),
+    (
+        "vertices-tiny-far",
+        v(
+            (
+                TOP_VERTS,
+                "vertices = [[5e8, 5e8], [500000000.001, 5e8], [500000000.001, 500000000.001], "
+                "[5e8, 500000000.001]]",
+            )
+        ),
+        ["[[block]] 'top'.vertices", "too small for its distance from the origin", "6 significant"],
+    ),
+    (
+        "vertices-nested-500",
+        v((TOP_VERTS, "vertices = " + "[" * 500 + "]" * 500)),
+        ["nested too deeply"],
+    ),
+    (
+        "origin-far",
+        d(("origin = [0.0, 0.5]", "origin = [0.0, 1e300]")),
+        ["[[jointset]] 'beds'", "origin", "too far from the origin"],
+    ),
+    (
+        "density-denormal",
+        v(("2500.0", "5e-324")),
+        ["[[material]] 'rock'", "density", "5e-324", "physical range", "0.1"],
+    ),
+    ("density-huge", v(("2500.0", "1e12")), ["[[material]] 'rock'", "density", "1e+12"]),
+    (
+        "kn-1e300",
+        v(("kn = 1e9", "kn = 1e300")),
+        ["[[joint]] 'rough'", "kn", "1e+300", "physical range of stiffness", "1e+16"],
+    ),
+    ("ks-denormal", v(("ks = 1e9", "ks = 5e-324")), ["[[joint]] 'rough'", "ks", "5e-324"]),
+    (
+        "dt-denormal",
+        v(("dt_safety = 0.5", "dt = 5e-324")),
+        ["[solver]", "'dt'", "5e-324", "steps", "1e+12"],
+    ),
+    (
+        "duration-denormal",
+        v(("duration = 0.01", "duration = 5e-324")),
+        ["[solver]", "duration", "5e-324", "physical range"],
+    ),
+    (
+        "gravity-huge",
+        v(("[0.0, -9.81]", "[0.0, -1e300]")),
+        ["[scene]", "gravity", "-1e+300", "|g| <= 100000 m/s²"],
     ),
     # --- zero or negative values ------------------------------------------------------------
     ("density-zero", v(("2500.0", "0.0")), ["[[material]] 'rock'", "density", "= 0", "> 0"]),
@@ -943,6 +1009,122 @@ def test_scene_source_prefixes_validate_errors():
     scene.blocks[1].material = "granite"
     with pytest.raises(SceneError, match=r"^mine\.toml: \[\[block\]\] 'top': .*'granite'"):
         scene.validate()
+
+
+def test_scene_edited_after_loading_is_checked_again():
+    """Issue 21.10: validate() re-runs every table's own checks, so a value edited on a loaded
+    scene is refused like the same value in the file (the file name stays in front)."""
+    edits = [
+        (lambda sc: setattr(sc.materials[0], "density", -5), "[[material]] 'rock'", "density"),
+        (lambda sc: sc.joints[0].params.update(kn=0.0), "[[joint]] 'rough'", "kn"),
+        (lambda sc: setattr(sc.solver, "duration", 5e-324), "[solver]", "duration"),
+        (lambda sc: setattr(sc.solver.damping, "factor", 2.0), "[solver].damping", "factor"),
+        (
+            lambda sc: setattr(sc.blocks[1], "vertices", [[0, 0], [1, 1], [1, 0], [0, 1]]),
+            "[[block]] 'top'.vertices",
+            "self-intersecting",
+        ),
+    ]
+    for change, where, key in edits:
+        scene = rockdem.scene_from_dict(tomllib.loads(VALID), source="mine.toml")
+        scene.validate()  # valid as loaded
+        change(scene)
+        with pytest.raises(SceneError) as info:
+            scene.validate()
+        msg = str(info.value)
+        assert msg.startswith(f"mine.toml: {where}") and key in msg, msg
+        with pytest.raises(SceneError):
+            build_model(scene)  # the run refuses it too
+
+
+def test_api_arguments_of_the_wrong_type():
+    """Issue 21.10: rockdem.load_scene(None), run(out=5) and factor_of_safety(joints="rough")
+    gave a TypeError traceback / took "rough" as joints 'r', 'o', ...."""
+    from rockdem.errors import RockdemError
+    from rockdem.fos import FosError, _reducible
+
+    for bad in (None, 5, ""):
+        with pytest.raises(SceneError, match="load_scene needs the path of a scene file"):
+            rockdem.load_scene(bad)
+    scene = rockdem.scene_from_dict(tomllib.loads(VALID), source="mine.toml")
+    with pytest.raises(RockdemError, match="out must be a folder path"):
+        rockdem.run(scene, out=5)
+    assert _reducible(scene, "rough") == [0] == _reducible(scene, ["rough"])
+    with pytest.raises(FosError, match="joints must be a list"):
+        rockdem.factor_of_safety(scene, joints=5)
+    with pytest.raises(FosError, match="joints must be"):
+        _reducible(scene, [3])
+
+
+def _finished_run(tmp_path):
+    path = write(tmp_path, VALID)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
+    assert (out / "checkpoint.npz").is_file()
+    return path, out
+
+
+def _resume_error(capsys, path, out) -> str:
+    assert main(["run", str(path), "--out", str(out), "--resume", "--quiet"]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), captured.err
+    assert "Traceback" not in captured.err + captured.out
+    return lines[0]
+
+
+def test_damaged_checkpoints_give_one_error_line(tmp_path, capsys):
+    """Issue 21.10: a truncated or bit-flipped checkpoint.npz (BadZipFile) and a crafted one
+    missing a key (KeyError) gave tracebacks on --resume."""
+    path, out = _finished_run(tmp_path)
+    ckpt = out / "checkpoint.npz"
+    good = ckpt.read_bytes()
+    ckpt.write_bytes(good[: len(good) // 2])  # truncated (a killed copy)
+    assert "truncated or damaged" in _resume_error(capsys, path, out)
+    flipped = bytearray(good)
+    flipped[len(good) // 3] ^= 0x10  # one bit in the middle of the data
+    ckpt.write_bytes(bytes(flipped))
+    assert "truncated or damaged" in _resume_error(capsys, path, out)
+    with np.load(io.BytesIO(good)) as z:
+        parts = {k: z[k] for k in z.files}
+    for key in ("run.history_bytes", "meta.scene_sha256", "solver.pos"):
+        crafted = {k: a for k, a in parts.items() if k != key}
+        buf = io.BytesIO()
+        np.savez(buf, **crafted)
+        ckpt.write_bytes(buf.getvalue())
+        line = _resume_error(capsys, path, out)
+        assert key.partition(".")[2] in line, line
+
+
+def test_non_finite_state_never_reaches_the_outputs(tmp_path, capsys, monkeypatch):
+    """Issue 21.6: the last guard before writing. A solver state that turns non-finite without
+    the solver noticing is not written (history.csv, VTK, figure): the run ends unstable at the
+    last good state, the CLI says so in one line and exits 3."""
+    from rockdem.solvers.dem import DemSolver
+
+    advance = DemSolver.advance
+
+    def poisoned(self, t_target, **kw):
+        status = advance(self, t_target, **kw)
+        if self.time > 0.007:
+            self.pos[1, 0] = math.nan
+        return status
+
+    monkeypatch.setattr(DemSolver, "advance", poisoned)
+    path = write(tmp_path, v(("interval = 0.005", "interval = 0.002"), ("figure = false", "")))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 3
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "non-finite" in err[0] and "'x' of block 'top'" in err[0], err
+    text = (out / "history.csv").read_text()
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    times = sorted({float(r.split(",")[0]) for r in text.splitlines()[1:]})
+    assert times == pytest.approx([0.0, 0.002, 0.004, 0.006])
+    for frame in (out / "frames").glob("*.vtu"):
+        assert "nan" not in frame.read_text(errors="replace").lower(), frame
+    assert (out / "figure.png").stat().st_size > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "unstable" and "non-finite" in summary["message"]
 
 
 def test_constructors_accept_numpy():

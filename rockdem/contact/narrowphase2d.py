@@ -230,11 +230,25 @@ def _emit(
 
 
 @njit(cache=True, inline="always")
-def _joint_of(edge_joint, kind, feature, v, v_prev, v_next, core, nx, ny, mat_a, mat_b, pair_joint):
-    """Joint governing a contact: B's contacted edge's joint, else a joint-tagged edge of A
-    lying along the contact, else the material-pair table (which holds the default)."""
+def _joint_of(
+    edge_joint, kind, feature, b0, b1, v, v_prev, v_next, core, nx, ny, mat_a, mat_b, pair_joint
+):
+    """Joint governing a contact: B's contacted edge's joint; for a corner–corner contact, a
+    joint that tagged an edge of A at its corner and an edge of B at its corner; else a
+    joint-tagged edge of A lying along the contact; else the material-pair table (which holds
+    the default)."""
     if kind == KIND_EDGE and edge_joint[feature] >= 0:
         return edge_joint[feature]
+    if kind == KIND_CORNER:
+        # Two blocks cut apart by one joint meet corner to corner at the ends of that joint's
+        # face when their rounding radii differ (the thinner block's core corner lies beyond
+        # the thicker block's core edge). The normal then joins the two arc centres and is
+        # tilted from the face, so the "edge along the contact" test below misses it; the
+        # tag both corners share is the joint that made the face.
+        q_prev = feature - 1 if feature > b0 else b1 - 1
+        for tb in (edge_joint[q_prev], edge_joint[feature]):
+            if tb >= 0 and (tb == edge_joint[v_prev] or tb == edge_joint[v]):
+                return tb
     for e0, e1, tag_edge in ((v_prev, v, v_prev), (v, v_next, v)):
         tag = edge_joint[tag_edge]
         if tag >= 0:
@@ -511,6 +525,8 @@ def _detect(
                     edge_joint,
                     kind,
                     feat,
+                    b0,
+                    b1,
                     v,
                     v_prev,
                     v_next,

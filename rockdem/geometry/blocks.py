@@ -181,16 +181,22 @@ def assemble_blocks(
     pradius = np.zeros(n)
     reduced = []
     for b, g in enumerate(geoms):
+        # Moments about a point of the block itself (its first outline vertex), never about
+        # the world origin: the parallel-axis terms A |c|² are then of the block's own size, and
+        # subtracting them loses no digits at real-world (UTM) coordinates, where |c|² ~ 1e13 m²
+        # would swamp the polar moment of a small block.
+        ref = g.outline[0]
         a_sum, first, second = 0.0, np.zeros(2), 0.0
         for verts, _tags in g.pieces:
-            a, c, j = polygon_mass_properties(verts)
+            a, c, j = polygon_mass_properties(verts - ref)
             a_sum += a
             first += a * c
-            second += j + a * float(c @ c)  # parallel axis about the origin
-        c_b = first / a_sum
+            second += j + a * float(c @ c)  # parallel axis about ref
+        c_local = first / a_sum
+        c_b = ref + c_local
         centroid[b] = c_b
         area[b] = a_sum
-        polar[b] = second - a_sum * float(c_b @ c_b)
+        polar[b] = second - a_sum * float(c_local @ c_local)
         p_len, p_mom_origin = perimeter_moments(g.outline)
         # perimeter_moments is about the outline's centroid, which is the block centroid.
         perimeter[b] = p_len

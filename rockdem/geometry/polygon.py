@@ -36,6 +36,16 @@ _COLLINEAR_RTOL = 1e-9  # |sin| of the turn angle below which a vertex is straig
 _AREA_RTOL = 1e-12  # |area| below this × L² is "zero area"
 _PIECE_AREA_RTOL = 1e-12  # convex pieces must sum to the input area to this relative precision
 
+MAX_COORDINATE = 1e9
+"""Largest |x|, |y| of a vertex, m (25 × the Earth's circumference: UTM and geocentric
+coordinates fit with room to spare; anything larger is a unit error, and squares of lengths such
+as areas, moments and energies stay far from float64 overflow)."""
+
+MIN_DIGITS = 1e6
+"""A polygon must be at least this many float64 spacings (ulp) of its largest coordinate across:
+its own geometry then keeps six significant digits. A 5 cm block at UTM northing 5e6 m has
+7e7 ulp (fine); a 0.1 m block at 1e12 m has 1e3 ulp (its corners are rounded to 0.1 mm)."""
+
 
 # --------------------------------------------------------------------------------------------
 # small helpers
@@ -134,12 +144,21 @@ def _parse_vertices(vertices, where: str) -> np.ndarray:
             f"vertices has element type {raw.dtype}; expected numbers (m)",
             where,
         )
-    v = raw.astype(np.float64)
+    with np.errstate(over="ignore"):
+        v = raw.astype(np.float64)
     finite = np.isfinite(v).all(axis=1)
     if not finite.all():
         i = int(np.flatnonzero(~finite)[0])
         raise SceneError(
             f"vertices[{i}] = {_fmt_point(v[i])} is not finite; expected finite coordinates (m)",
+            where,
+        )
+    far = np.abs(v).max(axis=1) > MAX_COORDINATE
+    if far.any():
+        i = int(np.flatnonzero(far)[0])
+        raise SceneError(
+            f"vertices[{i}] = {_fmt_point(v[i])} is too far from the origin; expected "
+            f"|x|, |y| <= {MAX_COORDINATE:g} m (check the units)",
             where,
         )
     return v
@@ -290,6 +309,15 @@ def clean_polygon(vertices, where: str, tags=None) -> tuple[np.ndarray, np.ndarr
         n_distinct = 1 if scale == 0.0 else len(v)
         raise SceneError(
             f"polygon has {n_distinct} distinct vertices; expected at least 3 distinct vertices",
+            where,
+        )
+    ulp = float(np.spacing(np.abs(v).max()))
+    if scale < MIN_DIGITS * ulp:
+        raise SceneError(
+            f"polygon of size {scale:.3g} m at {_fmt_point(v[0])} is too small for its distance "
+            f"from the origin: float64 resolves {ulp:.3g} m there, so its shape would keep fewer "
+            f"than 6 significant digits; expected a size >= {MIN_DIGITS * ulp:.3g} m, or "
+            "coordinates relative to a nearer origin",
             where,
         )
 

@@ -81,6 +81,13 @@ HISTORY_PARTIAL = "history.partial.csv"
 FORMAT = "rockdem-checkpoint"
 FORMAT_VERSION = 1
 
+# Keys every checkpoint holds besides the solver state (which the solver checks itself).
+META_KEYS = ("format", "format_version", "rockdem_version", "method", "scene_sha256", "scene")
+RUN_KEYS = (
+    "next_event", "n_records", "history_bytes", "history_sha256", "frame_times", "finished",
+    "status", "message", "checkpoints",
+)  # fmt: skip
+
 # Scene attributes left out of the fingerprint (see the module docstring).
 _UNHASHED = {("Scene", "source"), ("Output", "checkpoint"), ("Output", "figure")}
 # Scene attribute -> how the scene file spells the table (for messages).
@@ -277,8 +284,11 @@ def read_checkpoint(path: str | os.PathLike) -> Checkpoint:
                 prefix, _, name = key.partition(".")
                 if prefix in parts:
                     parts[prefix][name] = _unpack(z[key])
-    except (OSError, ValueError, EOFError) as exc:
-        raise RockdemError(f"checkpoint {str(path)!r} cannot be read: {exc}") from exc
+    except Exception as exc:  # noqa: BLE001 - any damage (BadZipFile, CRC, zlib, header) is one message
+        raise RockdemError(
+            f"checkpoint {str(path)!r} cannot be read ({type(exc).__name__}: "
+            f"{str(exc)[:80]}); it is truncated or damaged: run without --resume to start over"
+        ) from None
     meta = parts["meta"]
     if meta.get("format") != FORMAT:
         raise RockdemError(f"{str(path)!r} is not a rockdem checkpoint")
@@ -286,6 +296,13 @@ def read_checkpoint(path: str | os.PathLike) -> Checkpoint:
         raise RockdemError(
             f"checkpoint {str(path)!r} has format version {meta.get('format_version')}, this "
             f"rockdem reads version {FORMAT_VERSION}; run without --resume to start over"
+        )
+    missing = [f"meta.{k}" for k in META_KEYS if k not in meta]
+    missing += [f"run.{k}" for k in RUN_KEYS if k not in parts["run"]]
+    if missing:
+        raise RockdemError(
+            f"checkpoint {str(path)!r} is incomplete: it has no {', '.join(missing[:4])}"
+            f"{' ...' if len(missing) > 4 else ''}; run without --resume to start over"
         )
     return Checkpoint(path=path, meta=meta, run=parts["run"], solver=parts["solver"])
 

@@ -7,6 +7,7 @@ syntax errors are reported with the file name and tomllib's line and column.
 
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -50,7 +51,15 @@ def scene_from_dict(data: dict, source: str | None = None) -> Scene:
         scene = _scene_from_dict(data, source)
     except SceneError as err:
         raise with_source(err, source) from None
-    return scene.validate()  # its errors carry scene.source
+    except RecursionError:
+        # Arrays nested hundreds deep (hostile input) exhaust Python's recursion while a value
+        # is checked or shown; no scene value is nested deeper than three.
+        raise SceneError(
+            "a value is nested too deeply (arrays in arrays ...); expected numbers, [x, y] "
+            "points and lists of points",
+            source,
+        ) from None
+    return scene.validate(recheck=False)  # its errors carry scene.source; tables just built
 
 
 def _scene_from_dict(data: dict, source: str | None) -> Scene:
@@ -155,6 +164,10 @@ def load_scene(path) -> Scene:
     SceneError
         With the file name, the table/key and what was expected.
     """
+    if not isinstance(path, str | os.PathLike) or (isinstance(path, str) and not path.strip()):
+        raise SceneError(
+            f"load_scene needs the path of a scene file (str or os.PathLike), got {path!r}"
+        )
     path = Path(path)
     try:
         text = path.read_bytes()
@@ -166,4 +179,10 @@ def load_scene(path) -> Scene:
         raise SceneError("scene file is not UTF-8 text", str(path)) from None
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"invalid TOML: {err}", str(path)) from None
+    except RecursionError:
+        raise SceneError(
+            "invalid TOML: arrays or tables nested too deeply for the reader; expected numbers, "
+            "[x, y] points and lists of points",
+            str(path),
+        ) from None
     return scene_from_dict(data, source=str(path))

@@ -22,6 +22,13 @@ PARAM_WIDTH = 16
 #: Number of float64 per-contact state variables available to a law (beyond the common
 #: normal stress, shear stress, shear displacement, state and failed flag).
 STATE_WIDTH = 4
+#: Physical range of every stiffness parameter (unit Pa/m; also bolt stiffness in N/m):
+#: measured joint stiffnesses lie between ~1e8 Pa/m (soft infilled joints) and ~1e12 Pa/m
+#: (fresh mated granite); the upper bound is the stiffest penalty spring one can mean, diamond's
+#: Young's modulus (1.2e12 Pa) over a 0.1 mm block. Outside this range the critical time step,
+#: the stresses or the spring energies run into float64 underflow / overflow (kn = 1e300 gives
+#: inf energies) or the run needs 1e20 steps.
+STIFFNESS_RANGE = (1.0, 1e16)
 
 
 @dataclass(frozen=True)
@@ -99,6 +106,13 @@ class Param:
             raise SceneError(
                 f"key '{self.name}' = {v:g} {self.unit} is out of range; expected <= "
                 f"{self.maximum:g}",
+                where,
+            )
+        lo, hi = STIFFNESS_RANGE
+        if self.unit == "Pa/m" and not lo <= v <= hi:
+            raise SceneError(
+                f"key '{self.name}' = {v!r} Pa/m is outside the physical range of stiffness "
+                f"{lo:g} … {hi:g} Pa/m (joints measure 1e8 … 1e12 Pa/m; check the units)",
                 where,
             )
         return v

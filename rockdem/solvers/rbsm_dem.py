@@ -250,7 +250,7 @@ class DemBonds:
 
 
 def bond_frame_data(model, pos, states, n_broken, fn, fs):
-    """Bond lines for a VTK frame: (points (2 nb, 2), cell data). The face ends move with
+    """Bond lines for a VTK frame: (points (2 nb, 2), world m; cell data). The face ends move with
     block a (the lower index) of each bond: x = c + R(θ) (p − c0).
 
     Parameters
@@ -273,6 +273,7 @@ def bond_frame_data(model, pos, states, n_broken, fn, fs):
     points = np.empty((2 * t.n_bonds, 2))
     points[0::2] = moved(t.p0)
     points[1::2] = moved(t.p1)
+    points += model.origin  # world coordinates (the model's are relative to its origin)
     data = {
         "state": np.asarray(states, np.int64),
         "broken_points": np.asarray(n_broken, np.int64),
@@ -298,7 +299,7 @@ def bond_table_csv(model, states, t_break, mode, fn, fs) -> str:
     """
     t = model.bonds
     names = model.blocks.names
-    mid = 0.5 * (t.p0 + t.p1)
+    mid = 0.5 * (t.p0 + t.p1) + model.origin  # world coordinates
     out = io.StringIO()
     out.write(
         "bond,block_a,block_b,x,y,length,law,state,break_time_1,mode_1,break_time_2,mode_2,"
