@@ -50,12 +50,16 @@ def test_inertia_of_a_square_block_at_utm_coordinates(size):
             blocks=[block("b", _moved(rect(0.0, 0.0, size, size), where))],
             solver=rockdem.Solver(method="dem", duration=0.01),
         )
-        b = build_model(scene).blocks
+        model = build_model(scene)
+        b = model.blocks
         expected = rho * size**4 / 6.0
         # The vertices themselves are rounded at ulp(1e7) ~ 2e-9 m: 4e-8 of a 5 cm block.
         assert b.inertia[0] == pytest.approx(expected, rel=2e-7), where
         assert b.mass[0] == pytest.approx(rho * size * size, rel=2e-7)
-        np.testing.assert_allclose(b.centroid[0], np.add(where, size / 2), rtol=1e-15, atol=1e-9)
+        # Far from the world origin the model works relative to a local origin.
+        assert np.any(model.origin) == (max(map(abs, where)) > 1e4)
+        centroid = b.centroid[0] + model.origin
+        np.testing.assert_allclose(centroid, np.add(where, size / 2), rtol=1e-15, atol=1e-9)
 
 
 def test_a_block_too_small_for_its_coordinates_is_refused():
@@ -213,7 +217,7 @@ def test_rbsm_cantilever_is_invariant_under_a_1e7_m_translation():
 # ------------------------------------------------------------------------------ similarity
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     tilt=st.sampled_from([8.0, 15.0]),
     exponent=st.floats(-3.0, 3.0),
@@ -237,6 +241,9 @@ def test_similar_scenes_anywhere_move_alike_or_are_refused(tilt, exponent, shift
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         moved = _motion(rockdem.run(scene), scale=scale)
-    _assert_same_motion(
-        _reference("dem", tilt, 0.15), moved, RTOL_TRANSLATION, f"s={scale:.3g} {shift}"
-    )
+    # The translated input itself is rounded: by ε = ulp(coordinates) / (column width 0.5 s)
+    # of the block size. The rocking column's motion amplifies such a perturbation of its
+    # geometry by up to ~160 (measured); allow 1000 ε.
+    eps = float(np.spacing(max(abs(shift[0]), abs(shift[1])) + 4.0 * scale)) / (0.5 * scale)
+    rtol = max(RTOL_TRANSLATION, 1000.0 * eps)
+    _assert_same_motion(_reference("dem", tilt, 0.15), moved, rtol, f"s={scale:.3g} {shift}")
