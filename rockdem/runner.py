@@ -33,7 +33,7 @@ import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import RockdemError
+from rockdem.errors import RockdemError, SceneError
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -83,6 +83,26 @@ def _world_outline(blocks, pos, origin=(0.0, 0.0)) -> np.ndarray:
         out[s:e, 0] = (pos[b, 0] + c * v[:, 0] - sn * v[:, 1]) + origin[0]
         out[s:e, 1] = (pos[b, 1] + sn * v[:, 0] + c * v[:, 1]) + origin[1]
     return out
+
+
+def _check_step_count(scene: Scene, solver) -> None:
+    """Refuse an explicit run that would need more than :data:`rockdem.scene.MAX_STEPS` steps
+    (each bound is physical on its own, but a stiff joint on a light block over a long duration
+    can still ask for 1e20 steps: a unit error, and more than int64 step counters hold)."""
+    from rockdem.scene import MAX_STEPS
+
+    dt = getattr(solver, "dt", None)
+    if solver.method != "dem" or not dt or not math.isfinite(dt):
+        return
+    n = scene.solver.duration / dt
+    if n > MAX_STEPS:
+        raise SceneError(
+            f"duration = {scene.solver.duration:g} s needs {n:.3g} steps of Δt = {dt:.3g} s "
+            f"(the critical step of the stiffest joint, {solver.model.max_stiffness:.3g} Pa/m, "
+            f"on the lightest block); expected at most {MAX_STEPS:g} steps: check the units "
+            "of kn, ks and density, or shorten duration",
+            f"{scene.source + ': ' if scene.source else ''}[solver]",
+        )
 
 
 def _non_finite(values: dict, names: list) -> str | None:
@@ -277,6 +297,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
     model = build_model(scene)
     solver = make_solver(model)
+    _check_step_count(scene, solver)
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -396,8 +417,10 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         resumed_from = solver.steps
     elif appender is not None:
         appender.start()
-    if ckpt is None and not record(0.0, True, True):
-        status, message, finished = K.UNSTABLE_NAN, guard[0], True
+    if ckpt is None:
+        # A non-finite start is not written; the run goes on so that the solver can say what
+        # is wrong at its first step (the next record stops the run if it does not).
+        record(0.0, True, True)
 
     from rockdem.io.progress import Progress
 
@@ -425,16 +448,17 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                         not frames.times or frames.times[-1] != t_now,
                         not times or times[-1] != t_now,
                     )
-                    if not written:
-                        status, message = K.UNSTABLE_NAN, guard[0]
-                    elif status != K.EQUILIBRIUM:
+                    if status != K.EQUILIBRIUM:
                         message = solver.failure_message(status)
+                    if not written:
+                        status = K.UNSTABLE_NAN if status == K.EQUILIBRIUM else status
+                        message = f"{message}; {guard[-1]}" if message else guard[-1]
                     finished = True
                     break
                 on_hist = bool(np.any(np.abs(hist_times - t_next) <= 1e-9 * interval))
                 on_frame = bool(np.any(np.abs(frame_times - t_next) <= 1e-9 * interval))
                 if not record(t_next, on_frame, on_hist):
-                    status, message, finished = K.UNSTABLE_NAN, guard[0], True
+                    status, message, finished = K.UNSTABLE_NAN, guard[-1], True
                     break
                 k_next += 1
                 bar.update(t_next)

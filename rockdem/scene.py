@@ -1277,6 +1277,19 @@ def _recheck(table) -> None:
         # The record was read once (its file need not be there any more); check the table.
         table.acceleration = _table_rows(table.acceleration, "acceleration", table.where, 3)
         return
+    if isinstance(table, Joint) and isinstance(table.params, dict):
+        # A named option (e.g. evolution = "aging") is stored as its index: give the checks
+        # the name back, as the file wrote it.
+        try:
+            choices = {p.name: p.choices for p in get_law(table.law).params if p.choices}
+        except SceneError:
+            choices = {}  # an unknown law: __post_init__ says so
+        table.params = {
+            k: choices[k][int(v)]
+            if k in choices and isinstance(v, float) and v in range(len(choices[k]))
+            else v
+            for k, v in table.params.items()
+        }
     table.__post_init__()
     for attr in ("motion", "damping", "checkpoint"):
         inner = getattr(table, attr, None)

@@ -185,7 +185,13 @@ def test_non_finite_velocity_stops_naming_the_block(tmp_path, monkeypatch):
     assert r.status == "unstable"
     msg = r.summary["message"]
     assert "the velocity of block 'b1' is not finite" in msg and "step 0" in msg
-    _assert_last_good_state(tmp_path, r.summary)
+    # No NaN ever leaves a run (issue 21.6): the start itself is not finite, so nothing of it
+    # is written — no history row, frame or checkpoint — and the message says so.
+    assert "'vy' of block 'b1' = nan" in msg and "nothing of it was written" in msg
+    times, _, _ = read_history_csv(tmp_path / "history.csv")
+    assert len(times) == 0 and "nan" not in (tmp_path / "history.csv").read_text()
+    assert not (tmp_path / CHECKPOINT_FILE).exists()
+    assert not list((tmp_path / "frames").glob("blocks_*.vtu"))
 
 
 def test_singular_system_names_the_block(tmp_path, monkeypatch):

@@ -717,6 +717,22 @@ RUN_CASES = [
     ),
 ]
 
+RUN_CASES.append(
+    (
+        # Each value within its physical bounds, together 1.8e13 steps (issue 21.10: such a run
+        # failed after 60 s in checkpoint packing, its step count beyond int64).
+        "steps-too-many",
+        v(
+            ("2500.0", "0.1"),
+            ("kn = 1e9", "kn = 1e16"),
+            ("ks = 1e9", "ks = 1e16"),
+            ("duration = 0.01", "duration = 1e4"),
+            ("interval = 0.005", "interval = 100.0"),
+        ),
+        ["[solver]", "duration = 10000 s", "steps", "expected at most 1e+12", "kn, ks and density"],
+    )
+)
+
 # Errors raised while building the model (rockdem/model.py), prefixed with the file name.
 MODEL_CASES = [
     pytest.param(

@@ -94,7 +94,7 @@ from numba import njit
 
 from rockdem.contact.layout import CH_LAW
 from rockdem.errors import SceneError
-from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
+from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
 
 LAW_ID = 2
 
@@ -162,6 +162,7 @@ PARAMS = (
         "largest normal tangent stiffness (default 100 Kni: hyperbola up to 0.9 Vm)",
         None,
         0.0,
+        maximum=STIFFNESS_CAP,
         exclusive_minimum=True,
         optional=True,
     ),

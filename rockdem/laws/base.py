@@ -29,6 +29,10 @@ STATE_WIDTH = 4
 #: the stresses or the spring energies run into float64 underflow / overflow (kn = 1e300 gives
 #: inf energies) or the run needs 1e20 steps.
 STIFFNESS_RANGE = (1.0, 1e16)
+#: Upper bound of a stiffness *cap* (``kn_max``, ``ks_max``: the largest tangent stiffness a
+#: nonlinear law may reach, which users set very high to mean "no cap": the Barton–Bandis
+#: validation uses 1e8 × Kni = 1e18 Pa/m); far below float64 trouble for stresses and energies.
+STIFFNESS_CAP = 1e20
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ class Param:
                 where,
             )
         lo, hi = STIFFNESS_RANGE
-        if self.unit == "Pa/m" and not lo <= v <= hi:
+        if self.unit == "Pa/m" and self.maximum == math.inf and not lo <= v <= hi:
             raise SceneError(
                 f"key '{self.name}' = {v!r} Pa/m is outside the physical range of stiffness "
                 f"{lo:g} … {hi:g} Pa/m (joints measure 1e8 … 1e12 Pa/m; check the units)",

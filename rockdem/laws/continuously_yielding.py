@@ -58,7 +58,7 @@ from numba import njit
 
 from rockdem.contact.layout import CH_LAW
 from rockdem.errors import SceneError
-from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
+from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
 
 LAW_ID = 3
 
@@ -110,6 +110,7 @@ PARAMS = (
         "largest normal tangent stiffness (required when normal_exponent > 0)",
         None,
         0.0,
+        maximum=STIFFNESS_CAP,
         exclusive_minimum=True,
         optional=True,
     ),
@@ -119,6 +120,7 @@ PARAMS = (
         "largest shear stiffness (required when shear_exponent > 0)",
         None,
         0.0,
+        maximum=STIFFNESS_CAP,
         exclusive_minimum=True,
         optional=True,
     ),
