@@ -85,26 +85,6 @@ def _world_outline(blocks, pos, origin=(0.0, 0.0)) -> np.ndarray:
     return out
 
 
-def _check_step_count(scene: Scene, solver) -> None:
-    """Refuse an explicit run that would need more than :data:`rockdem.scene.MAX_STEPS` steps
-    (each bound is physical on its own, but a stiff joint on a light block over a long duration
-    can still ask for 1e20 steps: a unit error, and more than int64 step counters hold)."""
-    from rockdem.scene import MAX_STEPS
-
-    dt = getattr(solver, "dt", None)
-    if solver.method != "dem" or not dt or not math.isfinite(dt):
-        return
-    n = scene.solver.duration / dt
-    if n > MAX_STEPS:
-        raise SceneError(
-            f"duration = {scene.solver.duration:g} s needs {n:.3g} steps of Δt = {dt:.3g} s "
-            f"(the critical step of the stiffest joint, {solver.model.max_stiffness:.3g} Pa/m, "
-            f"on the lightest block); expected at most {MAX_STEPS:g} steps: check the units "
-            "of kn, ks and density, or shorten duration",
-            f"{scene.source + ': ' if scene.source else ''}[solver]",
-        )
-
-
 def _non_finite(values: dict, names: list) -> str | None:
     """``"'column' of block 'name' = value"`` for the first non-finite history value, or None."""
     for key, col in values.items():
@@ -254,7 +234,13 @@ class _Schedule:
         return {"pause_step": self.next_step, "pause_wall": self.next_wall}
 
 
-def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = False) -> Result:
+def run(
+    scene: Scene,
+    out=None,
+    progress: bool | None = None,
+    resume: bool = False,
+    allow_large: bool = False,
+) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
     Parameters
@@ -271,6 +257,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         Continue from ``out/checkpoint.npz`` (which must have been written for this scene by
         this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
         those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
+    allow_large : bool, default False
+        Run even if the predicted number of time steps or of domain blocks exceeds the limits
+        of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
     Returns
     -------
@@ -295,9 +284,17 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-    model = build_model(scene)
-    solver = make_solver(model)
-    _check_step_count(scene, solver)
+    from rockdem.limits import check_blocks, check_steps
+    from rockdem.scene import with_source
+
+    try:
+        check_blocks(scene, allow_large)
+        model = build_model(scene)
+        solver = make_solver(model)
+        if solver.method in ("dem", "dda"):
+            check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
+    except SceneError as err:
+        raise with_source(err, scene.source) from None
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -422,7 +419,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         # is wrong at its first step (the next record stops the run if it does not).
         record(0.0, True, True)
 
-    from rockdem.io.progress import Progress
+    from rockdem.io.progress import UPDATE_EVERY_S, Progress
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
@@ -430,14 +427,21 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         with Progress(duration, enabled=progress) as bar:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
-                if checkpoints_on:
-                    status = solver.advance(t_next, **schedule.pause_kwargs())
-                else:
-                    status = solver.advance(t_next)
+                pause = schedule.pause_kwargs() if checkpoints_on else {}
+                if bar.active:
+                    # Pause at a chunk boundary every UPDATE_EVERY_S of wall time to move the
+                    # bar on simulated time, not only at output events (a pause changes no
+                    # result: the solvers' chunk boundaries are not part of the state).
+                    wall = wallclock.perf_counter() + UPDATE_EVERY_S
+                    pw = pause.get("pause_wall")
+                    pause = {**pause, "pause_wall": wall if pw is None else min(pw, wall)}
+                status = solver.advance(t_next, **pause)
                 if status == K.PAUSED:
                     status = K.OK
-                    checkpoint(k_next)
-                    schedule.reset(solver.steps)
+                    bar.update(solver.time)
+                    if checkpoints_on and schedule.due(solver.steps):
+                        checkpoint(k_next)
+                        schedule.reset(solver.steps)
                     continue
                 if status != K.OK:
                     # Unstable or equilibrium: the solver holds the last good state; record it
@@ -474,6 +478,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             appender.close()
         raise
 
+    # A run that reached its last output event ends at that time exactly (the history's last
+    # row says so too); the solver's own clock is a sum of steps (e.g. 1.999999999999919 s).
+    t_end = float(events[-1]) if status == K.OK and k_next >= len(events) else solver.time
     history = History(
         time=np.asarray(times),
         names=names,
@@ -487,7 +494,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(status, "unstable"),
         "message": message,
-        "time": solver.time,
+        "time": t_end,
         "duration": duration,
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
@@ -521,7 +528,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     summary.update(execution)
     origin = model.origin
     final_pos = solver.pos.copy()  # relative to the model's origin
-    final_time = solver.time
+    final_time = t_end
     if guard and times:
         # The solver's state is not finite: report and draw the last good (recorded) one.
         final_pos = np.column_stack(

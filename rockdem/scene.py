@@ -44,9 +44,10 @@ DENSITY_RANGE = (0.1, 1e8)
 YOUNG_RANGE = (1e3, 1e14)
 #: Duration (s): from 1 ns (wave transit through a millimetre block) to ~300 years (creep).
 DURATION_RANGE = (1e-9, 1e10)
-#: Most explicit steps ``duration / dt`` a scene may ask for (1e12 steps of a one-block model
-#: take about a day; a smaller dt is a unit error).
-MAX_STEPS = 1e12
+#: Most steps ``duration / dt`` an explicit ``dt`` may ask for, even with the run-size override
+#: of :mod:`rockdem.limits` (1e12 steps of a one-block model take about a day; a smaller dt is a
+#: unit error, and step counters beyond int64 cannot be checkpointed).
+MAX_DT_STEPS = 1e12
 #: Largest |gravity| (m/s²): 10 000 g, beyond any geotechnical centrifuge.
 MAX_GRAVITY = 1e5
 
@@ -936,11 +937,12 @@ class Solver:
         _in_range(self.duration, "duration", where, DURATION_RANGE, "s", "1 ns to ~300 years")
         if self.dt is not None:
             self.dt = _number(self.dt, "dt", where, positive=True, unit="s")
-            if self.duration / self.dt > MAX_STEPS:
+            if self.duration / self.dt > MAX_DT_STEPS:
                 raise SceneError(
                     f"key 'dt' = {_g(self.dt)} s would take {self.duration / self.dt:.3g} steps "
-                    f"over duration = {self.duration:g} s; expected at most {MAX_STEPS:g} steps, "
-                    f"dt >= {self.duration / MAX_STEPS:g} s (check the units, or omit dt)",
+                    f"over duration = {self.duration:g} s; expected at most {MAX_DT_STEPS:g} "
+                    f"steps, dt >= {self.duration / MAX_DT_STEPS:g} s (check the units, or omit "
+                    "dt)",
                     where,
                 )
         self.dt_safety = _number(self.dt_safety, "dt_safety", where, positive=True)

@@ -729,7 +729,7 @@ RUN_CASES.append(
             ("duration = 0.01", "duration = 1e4"),
             ("interval = 0.005", "interval = 100.0"),
         ),
-        ["[solver]", "duration = 10000 s", "steps", "expected at most 1e+12", "kn, ks and density"],
+        ["[solver] duration", "time steps", "more than the limit", "density", "kn/ks"],
     )
 )
 
