@@ -322,7 +322,10 @@ def test_a_domain_cut_into_millions_of_blocks_is_refused_at_once(tmp_path):
 
 def test_a_run_of_1e12_steps_is_refused_with_its_cause(tmp_path, capsys):
     path = _short("sliding_block", tmp_path, 2.0)
-    path.write_text(path.read_text().replace("density = 2500.0", "density = 1e-12"))
+    # Each value within its physical bounds (docs/scene-format.md, "Bounds"; density = 1e-12
+    # is refused by them on its own), together ~3e8 steps.
+    text = path.read_text().replace("density = 2500.0", "density = 0.1")
+    path.write_text(text.replace("kn = 1e10", "kn = 1e14").replace("ks = 1e10", "ks = 1e14"))
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1

@@ -181,22 +181,15 @@ def assemble_blocks(
     pradius = np.zeros(n)
     reduced = []
     for b, g in enumerate(geoms):
-        # Moments about a point of the block itself (its first outline vertex), never about
-        # the world origin: the parallel-axis terms A |c|² are then of the block's own size, and
-        # subtracting them loses no digits at real-world (UTM) coordinates, where |c|² ~ 1e13 m²
-        # would swamp the polar moment of a small block.
-        ref = g.outline[0]
-        a_sum, first, second = 0.0, np.zeros(2), 0.0
-        for verts, _tags in g.pieces:
-            a, c, j = polygon_mass_properties(verts - ref)
-            a_sum += a
-            first += a * c
-            second += j + a * float(c @ c)  # parallel axis about ref
-        c_local = first / a_sum
-        c_b = ref + c_local
+        props = [polygon_mass_properties(verts) for verts, _tags in g.pieces]
+        a_sum = sum(a for a, _, _ in props)
+        c_b = sum(a * c for a, c, _ in props) / a_sum
         centroid[b] = c_b
         area[b] = a_sum
-        polar[b] = second - a_sum * float(c_local @ c_local)
+        # Polar moment about the block centroid, each piece's parallel-axis term taken with its
+        # offset from that centroid — never about the world origin, where subtracting
+        # A |c|² (|c|² ~ 1e13 m² at UTM coordinates) would swamp a small block's moment.
+        polar[b] = sum(j + a * float((c - c_b) @ (c - c_b)) for a, c, j in props)
         p_len, p_mom_origin = perimeter_moments(g.outline)
         # perimeter_moments is about the outline's centroid, which is the block centroid.
         perimeter[b] = p_len
