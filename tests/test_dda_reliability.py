@@ -415,15 +415,13 @@ def test_repeat_dda_runs_are_byte_identical(tmp_path):
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known DDA weakness (measured): the jointed slope with max_oci_iterations = 20 "
-    "creates energy through friction (friction_dissipated = -1.8e6 J/m by step 10) and is "
-    "stopped by the runaway energy check at t = 0.041 s; with dda_contacts.PIN_AFTER raised "
-    "to 1000 (no contact pinned) it completes, so the pinning rules (no re-lock, sliding "
-    "direction kept) are the likely cause; at the default cap 10 it completes",
-)
 def test_jointed_slope_with_a_larger_open_close_cap_completes(tmp_path):
+    """Was a strict xfail (measured then: with max_oci_iterations = 20 friction created energy,
+    friction_dissipated = -1.8e6 J/m by step 10, and the runaway check stopped the run at
+    t = 0.041 s; PIN_AFTER = 1000 made it complete, pointing at the pinning rules). It completes
+    since the corner-corner contacts at the joint intersections get their joint set's law
+    (issue 21.4) instead of the default 45° joint. The pinning rules were not re-examined: the
+    weakness may only have moved out of this case."""
     text = (Path(__file__).resolve().parents[1] / "cases" / "jointed_slope.toml").read_text()
     text = text.replace("density = 2600.0", "density = 2600.0\nyoung = 1e10\npoisson = 0.25")
     text = text.replace('method = "dem"', 'method = "dda"\nmax_oci_iterations = 20')
