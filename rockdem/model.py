@@ -275,15 +275,18 @@ LOCAL_ORIGIN_BEYOND = 1e4
 
 
 def local_origin(scene: Scene) -> np.ndarray:
-    """The model's local origin (m): the centre of the bounding box of every block, domain and
-    mesh polygon when some coordinate exceeds :data:`LOCAL_ORIGIN_BEYOND`, else (0, 0)."""
+    """The model's local origin (m): when some coordinate of the blocks, domain or meshes
+    exceeds :data:`LOCAL_ORIGIN_BEYOND`, the centre of their bounding box floored to a multiple
+    of it (local coordinates then stay below ~1e4 m + the scene size, and removing a few blocks
+    — a later stage — rarely moves the origin), else (0, 0)."""
     polys = [b.vertices for b in scene.blocks] + [m.region for m in scene.meshes]
     if scene.domain is not None:
         polys.append(scene.domain.vertices)
     pts = np.concatenate([np.asarray(p, dtype=np.float64) for p in polys]) if polys else None
     if pts is None or float(np.max(np.abs(pts))) <= LOCAL_ORIGIN_BEYOND:
         return np.zeros(2)
-    return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    return np.floor(centre / LOCAL_ORIGIN_BEYOND) * LOCAL_ORIGIN_BEYOND
 
 
 def translated(scene: Scene, offset) -> Scene:

@@ -97,6 +97,13 @@ def _non_finite(values: dict, names: list) -> str | None:
     return None
 
 
+def displacement_origin(solver) -> np.ndarray:
+    """Positions (n_blocks, 2) the displacement outputs count from: ``solver.pos0`` (the start),
+    or a staged solver's ``displacement_origin`` (rockdem.stages: the analysis start or the
+    last stage that reset displacements)."""
+    return getattr(solver, "displacement_origin", solver.pos0)
+
+
 def _solver_outline(solver) -> np.ndarray:
     """The solver's current block outlines, (n_outline, 2): its own ``world_outline()`` when it
     has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
@@ -160,7 +167,7 @@ class _Frames:
         b = solver.model.blocks
         k = len(self.entries)
         name = f"blocks_{k:04d}.vtu"
-        disp = solver.pos[:, :2] - solver.pos0
+        disp = solver.pos[:, :2] - displacement_origin(solver)
         cells = {
             "block_id": np.arange(b.n_blocks),
             "kind": b.kind.astype(np.int64),
@@ -240,6 +247,8 @@ def run(
     progress: bool | None = None,
     resume: bool = False,
     allow_large: bool = False,
+    *,
+    start=None,
 ) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
@@ -261,10 +270,18 @@ def run(
         Run even if the predicted number of time steps or of domain blocks exceeds the limits
         of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
+    start : optional
+        One stage of a staged analysis (internal, :mod:`rockdem.stages`): ``start.build()``
+        gives the model and the solver (started from the previous stage's state),
+        ``start.fingerprint`` ties the checkpoint to the stages so far, ``start.summary()`` is
+        added to the summary as ``stage``, and ``start.finish(solver)`` is called at the end.
+        A scene with ``[[stage]]`` tables is run by :func:`rockdem.stages.run_stages`.
+
     Returns
     -------
     Result
         ``status`` is ``completed``, ``equilibrium`` (quasi-static mode) or ``unstable``.
+        For a staged scene, a :class:`rockdem.stages.StagedResult`.
 
     Raises
     ------
@@ -281,6 +298,10 @@ def run(
         write_checkpoint,
     )
 
+    if start is None and getattr(scene, "stages", None):
+        from rockdem.stages import run_stages
+
+        return run_stages(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
     wall0 = wallclock.perf_counter()
     if resume and out is None:
         raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
@@ -289,8 +310,11 @@ def run(
 
     try:
         check_blocks(scene, allow_large)
-        model = build_model(scene)
-        solver = make_solver(model)
+        if start is None:
+            model = build_model(scene)
+            solver = make_solver(model)
+        else:
+            model, solver = start.build()
         if solver.method in ("dem", "dda"):
             check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
     except SceneError as err:
@@ -308,7 +332,7 @@ def run(
 
         if resume:
             # Read and check before touching anything in the folder.
-            fingerprint = scene_fingerprint(scene)
+            fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
             ckpt = read_checkpoint(Path(out) / CHECKPOINT_FILE)
             check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
         folder = prepare_output_dir(out, keep=resume)
@@ -316,7 +340,7 @@ def run(
             (folder / HISTORY_PARTIAL).unlink(missing_ok=True)
     checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
     if checkpoints_on and fingerprint is None:
-        fingerprint = scene_fingerprint(scene)
+        fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
     duration = scene.solver.duration
     interval = cfg_out.interval or duration / 100.0
     frame_interval = cfg_out.frame_interval or max(interval, duration / 50.0)
@@ -512,6 +536,8 @@ def run(
         },
         "warnings": model.warnings,
     }
+    if start is not None:
+        summary["stage"] = start.summary()
     summary["accuracy"] = assess_accuracy(summary)
     contact_updates = summary.get("contact_updates", 0)
     execution = {
@@ -540,10 +566,12 @@ def run(
 
         appender.publish()
         b = model.blocks
-        x0 = np.zeros_like(solver.pos)
-        x0[:, :2] = solver.pos0
+        x0 = getattr(solver, "start_pos", None)  # a later stage: where it started
+        if x0 is None:
+            x0 = np.zeros_like(solver.pos)
+            x0[:, :2] = solver.pos0
         final_outline = _world_outline(b, final_pos, origin) if guard else _solver_outline(solver)
-        disp = np.hypot(*(final_pos[:, :2] - solver.pos0).T)
+        disp = np.hypot(*(final_pos[:, :2] - displacement_origin(solver)).T)
         if cfg_out.figure and np.isfinite(final_outline).all() and np.isfinite(disp).all():
             from rockdem.viz.figures import plot_blocks
 
@@ -564,6 +592,8 @@ def run(
             atomic_write_text(folder / "bonds.csv", bond_csv)
         summary["wall_time_s"] = wallclock.perf_counter() - wall0
         write_summary_json(folder / "summary.json", summary)
+    if start is not None:
+        start.finish(solver)
     return Result(
         history=history,
         summary=summary,
