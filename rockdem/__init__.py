@@ -52,8 +52,12 @@ def run(scene, out=None, progress=None, resume=False, allow_large=False):
     (as ``rockdem run --allow-large``). A scene with ``[[stage]]`` tables runs stage by stage
     (:func:`rockdem.stages.run_stages`) and returns a :class:`rockdem.stages.StagedResult`.
     """
+    import os
+
     from rockdem.runner import run as _run
 
+    if out is not None and not isinstance(out, str | os.PathLike):
+        raise RockdemError(f"out must be a folder path (str or os.PathLike) or None, got {out!r}")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     return _run(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
