@@ -43,16 +43,17 @@ from rockdem.scene import (  # noqa: E402
 )
 
 
-def run(scene, out=None, progress=None, resume=False):
+def run(scene, out=None, progress=None, resume=False, overwrite=False):
     """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`.
 
-    ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``).
+    ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``);
+    ``overwrite=True`` accepts an output folder rockdem did not write (``--overwrite``).
     """
     from rockdem.runner import run as _run
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    return _run(scene, out=out, progress=progress, resume=resume)
+    return _run(scene, out=out, progress=progress, resume=resume, overwrite=overwrite)
 
 
 def factor_of_safety(scene, joints=None, solver=None, tolerance=None, out=None, **kw):

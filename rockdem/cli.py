@@ -1,9 +1,11 @@
 """Command line.
 
-``rockdem run SCENE.toml [--out DIR] [--resume]``
-    Run a scene. Exit codes: 0 success (status completed or equilibrium), 2 input error (one
-    line starting with ``error:`` naming the file, key or block), 3 the run became unstable
-    (the message says what happened; outputs up to the last good state are written).
+``rockdem run SCENE.toml [--out DIR] [--resume] [--overwrite] [--allow-outside-files]``
+    Run a scene. Exit codes: 0 success (status completed or equilibrium), 2 input or output
+    error (one line starting with ``error:`` naming the file, key or block, or the output
+    folder: refused, locked, read-only, disk full), 3 the run became unstable (the message says
+    what happened; outputs up to the last good state are written), 130 interrupted by Ctrl-C
+    (a checkpoint is written first when the run has checkpoints; the line says how to resume).
 ``rockdem fos SCENE.toml [--out DIR] [--joints NAME ...] [--solver dem|dda] [--tolerance F]``
     Factor of safety by strength reduction (:mod:`rockdem.fos`): prints the factor with its
     bracket and the trial table, writes ``fos.json`` and ``fos.png``. Exit 0 with a factor,
@@ -36,6 +38,17 @@ def _parser() -> argparse.ArgumentParser:
         help="continue from the checkpoint in the output folder (same scene and version); "
         "without it, a previous run's outputs in the folder are replaced",
     )
+    r.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="accept an output folder rockdem did not write: files with rockdem's output names "
+        "in it are replaced (other files are always kept)",
+    )
+    r.add_argument(
+        "--allow-outside-files",
+        action="store_true",
+        help="let file paths in the scene (motion records) lead outside the scene's folder",
+    )
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     f = sub.add_parser("fos", help="factor of safety by strength reduction")
@@ -56,6 +69,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     f.add_argument("--start", type=float, default=1.0, help="first trial factor (default 1)")
     f.add_argument("--quiet", action="store_true", help="print only the factor line")
+    f.add_argument(
+        "--allow-outside-files",
+        action="store_true",
+        help="let file paths in the scene (motion records) lead outside the scene's folder",
+    )
     v = sub.add_parser("validate", help="run the validation suite and print one table")
     v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
     v.add_argument("--only", nargs="+", metavar="NAME", help="run only these suites (see --list)")
@@ -103,19 +121,22 @@ def main(argv: list[str] | None = None) -> int:
         from rockdem import load_scene
         from rockdem.runner import run
 
-        scene = load_scene(args.scene)
-        out = args.out or str(Path("out") / Path(args.scene).stem)
+        out = _out_folder(args, str(Path("out") / Path(args.scene).stem))
+        scene = load_scene(args.scene, allow_outside_files=args.allow_outside_files)
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            _show_output_warnings()
             result = run(
                 scene,
                 out=out,
                 progress=False if args.no_progress else None,
                 resume=args.resume,
+                overwrite=args.overwrite,
             )
     except RockdemError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        return _interrupted(args, exc)
     s = result.summary
     for w in s.get("warnings", []):
         print(f"warning: {w}", file=sys.stderr)
@@ -132,6 +153,51 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+#: Exit code of a run stopped by Ctrl-C (128 + SIGINT, the shell convention).
+EXIT_INTERRUPTED = 130
+
+
+def _out_folder(args, default: str) -> str:
+    """``--out`` as given, the default when not given; an empty ``--out ""`` is an error."""
+    if args.out is None:
+        return default
+    if not args.out.strip():
+        raise RockdemError(f'{args.scene}: --out "{args.out}": expected a folder name')
+    return args.out
+
+
+def _show_output_warnings() -> None:
+    """Inside ``catch_warnings``: hide Python warnings, but print rockdem's warnings about the
+    size of the outputs as one ``warning:`` line each, before the run starts."""
+    from rockdem.errors import OutputWarning
+
+    warnings.simplefilter("ignore")
+    warnings.simplefilter("always", OutputWarning)
+
+    def show(message, category, *args, **kw):
+        if issubclass(category, OutputWarning):
+            print(f"warning: {message}", file=sys.stderr, flush=True)
+
+    warnings.showwarning = show
+
+
+def _interrupted(args, exc: KeyboardInterrupt) -> int:
+    from rockdem.errors import RunInterrupted
+
+    if isinstance(exc, RunInterrupted):
+        print(f"error: {exc.message}", file=sys.stderr)
+    elif args.command == "run":
+        print(
+            f"error: {args.scene}: interrupted (Ctrl-C); no checkpoint was written at the "
+            "interruption (an earlier checkpoint in the output folder, if any, can be continued "
+            "with --resume)",
+            file=sys.stderr,
+        )
+    else:
+        print(f"error: {args.scene}: interrupted (Ctrl-C); nothing was written", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def _fos(args) -> int:
     from rockdem.fos import FosSettings, factor_of_safety
 
@@ -143,12 +209,16 @@ def _fos(args) -> int:
                 flush=True,
             )
 
-    out = args.out or str(Path("out") / f"{Path(args.scene).stem}_fos")
     try:
         from rockdem import load_scene
+        from rockdem.fos import FosError
 
-        scene = load_scene(args.scene)
-        settings = FosSettings(tolerance=args.tolerance, start=args.start)
+        out = _out_folder(args, str(Path("out") / f"{Path(args.scene).stem}_fos"))
+        scene = load_scene(args.scene, allow_outside_files=args.allow_outside_files)
+        try:
+            settings = FosSettings(tolerance=args.tolerance, start=args.start)
+        except FosError as err:
+            raise FosError(f"{args.scene}: {err}") from None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = factor_of_safety(
@@ -158,6 +228,8 @@ def _fos(args) -> int:
     except RockdemError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        return _interrupted(args, exc)
     print(result.headline())
     if not args.quiet:
         print(result.table())

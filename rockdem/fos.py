@@ -533,6 +533,12 @@ def factor_of_safety(
             f"not {method!r}"
         )
     chosen = _reducible(scene, joints)
+    if out is not None:
+        # Check the output folder before the search (minutes), not after it: it must be (or
+        # become) a folder we can write in, not held by another run.
+        from rockdem.io.outdir import OutputFolder
+
+        OutputFolder.acquire(out, where=scene.source).release()
     trial, notes = trial_scene(scene, method, cfg)
     model = build_model(trial)
     judge = _Judge(model)
@@ -603,19 +609,29 @@ def factor_of_safety(
         notes=notes,
     )
     if out is not None:
-        write_outputs(result, out)
+        write_outputs(result, out, where=scene.source)
     return result
 
 
-def write_outputs(result: FosResult, out) -> Path:
-    """Write ``fos.json`` and ``fos.png`` into ``out`` (atomically); return the folder."""
+def write_outputs(result: FosResult, out, where: str | None = None) -> Path:
+    """Write ``fos.json`` and ``fos.png`` into ``out`` (atomically, with the folder locked);
+    return the folder.
+
+    Raises
+    ------
+    OutputError
+        The folder cannot be created or written, or another run holds it.
+    """
+    from rockdem.io.outdir import OutputFolder
     from rockdem.io.results import write_summary_json
 
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    write_summary_json(folder / "fos.json", result.to_dict())
-    plot_trials(result, folder / "fos.png")
-    return folder
+    with OutputFolder.acquire(out, where=where) as folder:
+        try:
+            write_summary_json(folder.path / "fos.json", result.to_dict())
+            plot_trials(result, folder.path / "fos.png")
+        except OSError as exc:
+            raise folder.os_error(exc, "write fos.json / fos.png") from None
+    return folder.path
 
 
 def plot_trials(result: FosResult, path) -> None:

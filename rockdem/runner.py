@@ -25,15 +25,21 @@ frame and the final checkpoint.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import re
+import signal
+import threading
 import time as wallclock
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import RockdemError
+from rockdem.errors import OutputError, OutputWarning, RockdemError, RunInterrupted
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -93,46 +99,94 @@ def _solver_outline(solver) -> np.ndarray:
     return _world_outline(solver.model.blocks, solver.pos)
 
 
-class _Frames:
-    """VTK frames and their ParaView series."""
+_FRAME_FILE = re.compile(r"(blocks|contacts|bonds)_(\d{4,})\.vtu")
 
-    def __init__(self, folder: Path | None, contacts: bool):
+
+class _Frames:
+    """VTK frames and their ParaView series (appended in O(1) per frame), recorded in the
+    output folder's manifest."""
+
+    def __init__(self, folder: Path | None, contacts: bool, outdir=None):
+        from rockdem.io.vtk import PvdSeries
+
         self.folder = folder
         self.contacts = contacts
+        self.outdir = outdir
         self.entries: list[tuple[float, str]] = []
         self.contact_entries: list[tuple[float, str]] = []
+        self.series = {
+            name: PvdSeries(folder / name) if folder is not None else None
+            for name in ("series.pvd", "contacts.pvd", "bonds.pvd")
+        }
+        self._claimed: set[str] = set()
 
     @property
     def times(self) -> list[float]:
         return [t for t, _ in self.entries]
 
-    def resume(self, times) -> None:
-        """Continue the series of a checkpoint: its first ``len(times)`` frames are kept, any
-        later frame of the interrupted run is removed (the resumed run writes them again)."""
+    def _writing(self, name: str):
+        if self.outdir is None:
+            return contextlib.nullcontext(self.folder / name)
+        return self.outdir.writing(f"frames/{name}")
+
+    def _append(self, series: str, t: float, name: str) -> None:
+        if self.outdir is not None and series not in self._claimed:
+            self.outdir.claim(f"frames/{series}")
+            self._claimed.add(series)
+        self.series[series].append(t, name)
+
+    def resume(self, times, overwrite: bool = False) -> None:
+        """Continue the series of a checkpoint: its first ``len(times)`` frames must be the
+        files recorded when they were written (size and SHA-256); any later frame of the
+        interrupted run is removed (the resumed run writes them again)."""
         if self.folder is None:
             return
-        from rockdem.io.vtk import write_pvd
-
         n = len(times)
         self.entries = [(float(t), f"blocks_{k:04d}.vtu") for k, t in enumerate(times)]
         if self.contacts:
             self.contact_entries = [
                 (float(t), f"contacts_{k:04d}.vtu") for k, t in enumerate(times)
             ]
-        for pattern in ("blocks_*.vtu", "contacts_*.vtu", "bonds_*.vtu"):
-            for p in self.folder.glob(pattern):
-                stem = p.stem.rpartition("_")[2]
-                if stem.isdigit() and int(stem) >= n:
-                    p.unlink()
-        if self.entries:
-            write_pvd(self.folder / "series.pvd", self.entries)
-        if self.contact_entries:
-            write_pvd(self.folder / "contacts.pvd", self.contact_entries)
+        od = self.outdir
+        bonds = od.owns("frames/bonds_0000.vtu")
+        expected = [f"frames/{name}" for _, name in self.entries + self.contact_entries]
+        expected += [f"frames/bonds_{k:04d}.vtu" for k in range(n) if bonds]
+        problems = od.check_recorded(expected)
+        if problems:
+            raise od.error(
+                f"cannot resume: the checkpoint lists {n} frame(s) written before it, but "
+                + "; ".join(problems)
+                + "; run without --resume to start over"
+            )
+        later = []
+        for p in self.folder.iterdir():
+            m = _FRAME_FILE.fullmatch(p.name)
+            if m and int(m[2]) >= n:
+                later.append(f"frames/{p.name}")
+        foreign = [rel for rel in later if not od.owns(rel)]
+        if foreign and not overwrite:
+            raise od.error(
+                f"cannot resume: {len(foreign)} frame file(s) rockdem did not write would be "
+                f"replaced ({', '.join(repr(r) for r in foreign[:3])}); move them away or pass "
+                "--overwrite"
+            )
+        od.remove_owned(later)
+        for rel in foreign:
+            (self.folder.parent / rel).unlink(missing_ok=True)
+        for series, entries in (
+            ("series.pvd", self.entries),
+            ("contacts.pvd", self.contact_entries),
+            ("bonds.pvd", [(t, f"bonds_{k:04d}.vtu") for k, (t, _) in enumerate(self.entries)]),
+        ):
+            if entries and (series != "bonds.pvd" or bonds):
+                od.claim(f"frames/{series}")
+                self._claimed.add(series)
+                self.series[series].rewrite(entries)
 
     def write(self, solver, t: float) -> None:
         if self.folder is None:
             return
-        from rockdem.io.vtk import write_point_frame, write_polygon_frame, write_pvd
+        from rockdem.io.vtk import write_point_frame, write_polygon_frame
 
         b = solver.model.blocks
         k = len(self.entries)
@@ -152,36 +206,37 @@ class _Frames:
         for key, values in solver.state_columns().items():
             if key not in HISTORY_COLUMNS_2D and key not in cells:
                 cells[key] = values
-        write_polygon_frame(self.folder / name, _solver_outline(solver), b.outline_offsets, cells)
+        with self._writing(name) as path:
+            write_polygon_frame(path, _solver_outline(solver), b.outline_offsets, cells)
         self.entries.append((t, name))
-        write_pvd(self.folder / "series.pvd", self.entries)
+        self._append("series.pvd", t, name)
         bond_lines = solver.bond_frame() if hasattr(solver, "bond_frame") else None
         if bond_lines is not None:  # RBSM bonds: line cells, series bonds.pvd (same times)
             from rockdem.io.vtk import write_line_frame
 
-            write_line_frame(self.folder / f"bonds_{k:04d}.vtu", *bond_lines)
-            write_pvd(
-                self.folder / "bonds.pvd",
-                [(tt, f"bonds_{i:04d}.vtu") for i, (tt, _) in enumerate(self.entries)],
-            )
+            bname = f"bonds_{k:04d}.vtu"
+            with self._writing(bname) as path:
+                write_line_frame(path, *bond_lines)
+            self._append("bonds.pvd", t, bname)
         if self.contacts:
             c = solver.contacts()
             cname = f"contacts_{k:04d}.vtu"
-            write_point_frame(
-                self.folder / cname,
-                c["point"],
-                {
-                    "force": c["force"],
-                    "normal": c["normal"],
-                    "gap": c["gap"],
-                    "length": c["length"],
-                    "state": c["state"],
-                    "normal_stress": c["normal_stress"],
-                    "shear_stress": c["shear_stress"],
-                },
-            )
+            with self._writing(cname) as path:
+                write_point_frame(
+                    path,
+                    c["point"],
+                    {
+                        "force": c["force"],
+                        "normal": c["normal"],
+                        "gap": c["gap"],
+                        "length": c["length"],
+                        "state": c["state"],
+                        "normal_stress": c["normal_stress"],
+                        "shear_stress": c["shear_stress"],
+                    },
+                )
             self.contact_entries.append((t, cname))
-            write_pvd(self.folder / "contacts.pvd", self.contact_entries)
+            self._append("contacts.pvd", t, cname)
 
 
 STATUS_TEXT = {K.OK: "completed", K.EQUILIBRIUM: "equilibrium"}
@@ -211,7 +266,135 @@ class _Schedule:
         return {"pause_step": self.next_step, "pause_wall": self.next_wall}
 
 
-def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = False) -> Result:
+#: Seconds between the solver's returns to the runner while Ctrl-C is watched (a paused
+#: interval continues exactly, so this changes no result).
+INTERRUPT_POLL_S = 0.5
+
+
+class _Interrupt:
+    """Ctrl-C during a run with checkpoints: the first SIGINT only sets ``requested``; the
+    solver pauses at its next chunk boundary (where its state is exact), the runner writes a
+    checkpoint and raises :class:`~rockdem.errors.RunInterrupted`. A second Ctrl-C raises
+    KeyboardInterrupt at once (the last periodic checkpoint stays valid)."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and threading.current_thread() is threading.main_thread()
+        self.requested = False
+        self._previous = None
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _Interrupt:
+        if self.enabled:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.enabled:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def pause_kwargs(self, kw: dict) -> dict:
+        if not self.enabled:
+            return kw
+        poll = wallclock.perf_counter() + INTERRUPT_POLL_S
+        wall = kw.get("pause_wall")
+        return {**kw, "pause_wall": poll if wall is None else min(wall, poll)}
+
+
+class _OutputState:
+    """What a run that fails while writing must put right: the partial history goes back to
+    the prefix of the last checkpoint (never a row cut in the middle), a published
+    history.csv of an unfinished run goes back to history.partial.csv."""
+
+    def __init__(self, outdir):
+        self.outdir = outdir
+        self.appender = None
+        self.committed_bytes: int | None = None
+        self.committed_time: float | None = None
+        self.published = False
+
+    def abort(self) -> None:
+        from rockdem.io.checkpoint import HISTORY_FILE, HISTORY_PARTIAL
+
+        if self.appender is None:
+            return  # failed before this run wrote any history: nothing of ours to put right
+        folder = self.outdir.path
+        with contextlib.suppress(OSError):
+            self.appender.close()
+            if self.published:
+                os.replace(folder / HISTORY_FILE, folder / HISTORY_PARTIAL)
+            partial = folder / HISTORY_PARTIAL
+            if self.committed_time is None:
+                partial.unlink(missing_ok=True)  # no checkpoint: nothing could resume from it
+            elif partial.exists() and partial.stat().st_size > self.committed_bytes:
+                # A row-boundary prefix at least as long as the checkpoint's (which a resume
+                # cuts back to anyway): only a row cut in the middle goes.
+                os.truncate(partial, self.committed_bytes)
+
+    def error(self, exc: OSError) -> OutputError:
+        from rockdem.io.outdir import os_error_text
+
+        if self.committed_time is not None:
+            kept = (
+                f"the outputs up to the last checkpoint (t = {self.committed_time:.6g} s) are "
+                "kept: make room and continue with --resume"
+            )
+        else:
+            kept = "no checkpoint was written; make room and run again"
+        return self.outdir.error(f"cannot write the outputs: {os_error_text(exc)}; {kept}")
+
+
+def _check_output_size(scene, model, columns, n_records, n_frames, outdir) -> None:
+    """Refuse outputs larger than ``[output] max_output_gb``; warn above 1 GB or above the
+    free space of the disk."""
+    from rockdem.io.outdir import WARN_OUTPUT_BYTES, estimate_output_bytes
+
+    b = model.blocks
+    est = estimate_output_bytes(
+        n_blocks=b.n_blocks,
+        n_outline=len(b.outline_vertices),
+        n_fixed=int(np.sum(b.kind == 1)),
+        n_columns=len(columns),
+        n_records=n_records,
+        n_frames=n_frames,
+        contacts=scene.output.contacts,
+        name_chars=sum(len(n) for n in b.names),
+    )
+    total = est["total"]
+    limit = scene.output.max_output_gb * 1e9
+    what = (
+        f"{total / 1e9:.3g} GB ({n_records} history records and {n_frames} frames of "
+        f"{b.n_blocks} blocks: history {est['history'] / 1e9:.3g} GB, frames "
+        f"{est['frames'] / 1e9:.3g} GB)"
+    )
+    if total > limit:
+        raise outdir.error(
+            f"the outputs would take about {what}, more than [output] max_output_gb = "
+            f"{scene.output.max_output_gb:g}; set a larger 'interval' / 'frame_interval', or "
+            "raise max_output_gb"
+        )
+    free = outdir.free_bytes()
+    if free is not None and total > free:
+        warnings.warn(
+            f"the outputs will take about {what}, more than the {free / 1e9:.3g} GB free on "
+            f"the disk of {str(outdir.path)!r}",
+            OutputWarning,
+            stacklevel=3,
+        )
+    elif total > WARN_OUTPUT_BYTES:
+        warnings.warn(f"the outputs will take about {what}", OutputWarning, stacklevel=3)
+
+
+def run(
+    scene: Scene,
+    out=None,
+    progress: bool | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
     Parameters
@@ -219,15 +402,21 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     scene : Scene
         From :func:`rockdem.load_scene` or built in Python.
     out : str or Path, optional
-        Output folder; nothing is written when omitted. A previous run's outputs in it
-        (history, summary, figure, frames, checkpoint) are replaced completely, unless
-        ``resume``.
+        Output folder; nothing is written when omitted. It is locked for the run (a second
+        run into it is refused). A previous rockdem run's outputs in it (the files its
+        manifest lists) are replaced, unless ``resume``; no other file is ever removed, and a
+        folder holding files rockdem did not write is refused unless ``overwrite``
+        (:mod:`rockdem.io.outdir`).
     progress : bool, optional
         Progress bar; default: only on a terminal, and only for runs longer than a few seconds.
     resume : bool, default False
         Continue from ``out/checkpoint.npz`` (which must have been written for this scene by
-        this rockdem version); nothing in ``out`` is removed. The outputs are then the same as
-        those of the uninterrupted run, bit for bit (apart from :data:`EXECUTION_FIELDS`).
+        this rockdem version, with the history and frames it lists unchanged); nothing in
+        ``out`` is removed. The outputs are then the same as those of the uninterrupted run,
+        bit for bit (apart from :data:`EXECUTION_FIELDS`).
+    overwrite : bool, default False
+        Accept an output folder rockdem did not write: files with rockdem's output names in
+        it are replaced, every other file is kept.
 
     Returns
     -------
@@ -237,10 +426,43 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     Raises
     ------
     RockdemError
-        Invalid scene; with ``resume``, no usable checkpoint (missing, other scene or version).
+        Invalid scene; with ``resume``, no usable checkpoint (missing, other scene or version,
+        history or frames changed since).
+    OutputError
+        The output folder is refused, locked, not writable, or the outputs would exceed
+        ``[output] max_output_gb``; or writing failed during the run (disk full): then the
+        history is cut back to the last checkpoint and the message says how to continue.
+    RunInterrupted
+        Ctrl-C: a checkpoint of the state at the interruption was written (when the run has
+        checkpoints); the message says how to resume.
     """
+    from rockdem.io.checkpoint import CHECKPOINT_FILE, read_checkpoint
+    from rockdem.io.outdir import OutputFolder
+
+    if out is None:
+        if resume:
+            raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
+        return _run(scene, None, progress, False, False, None)
+    if resume and not Path(out).is_dir():
+        read_checkpoint(Path(out) / CHECKPOINT_FILE, where=scene.source)  # "no checkpoint"
+    outdir = OutputFolder.acquire(out, where=scene.source)
+    state = _OutputState(outdir)
+    try:
+        return _run(scene, outdir, progress, resume, overwrite, state)
+    except OSError as exc:
+        state.abort()
+        raise state.error(exc) from None
+    except BaseException:
+        state.abort()
+        raise
+    finally:
+        outdir.release()
+
+
+def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) -> Result:
     from rockdem.io.checkpoint import (
         CHECKPOINT_FILE,
+        HISTORY_FILE,
         HISTORY_PARTIAL,
         HistoryAppender,
         check_checkpoint,
@@ -250,8 +472,6 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     )
 
     wall0 = wallclock.perf_counter()
-    if resume and out is None:
-        raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
     model = build_model(scene)
     solver = make_solver(model)
     setup_s = wallclock.perf_counter() - wall0
@@ -259,35 +479,34 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     if resume and not can_checkpoint:
         raise RockdemError(f"solver '{solver.method}' cannot resume from checkpoints yet")
     cfg_out = scene.output
-    folder = None
-    ckpt = None
-    fingerprint = None
-    if out is not None:
-        from rockdem.io.atomic import prepare_output_dir
-
-        if resume:
-            # Read and check before touching anything in the folder.
-            fingerprint = scene_fingerprint(scene)
-            ckpt = read_checkpoint(Path(out) / CHECKPOINT_FILE)
-            check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
-        folder = prepare_output_dir(out, keep=resume)
-        if not resume:
-            (folder / HISTORY_PARTIAL).unlink(missing_ok=True)
-    checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
-    if checkpoints_on and fingerprint is None:
-        fingerprint = scene_fingerprint(scene)
     duration = scene.solver.duration
     interval = cfg_out.interval or duration / 100.0
     frame_interval = cfg_out.frame_interval or max(interval, duration / 50.0)
     hist_times = output_times(duration, interval)
     frame_times = output_times(duration, frame_interval)
     events = _merge_times(hist_times, frame_times, 1e-9 * interval)
-    frames = _Frames(folder / "frames" if folder else None, cfg_out.contacts)
-
     names = list(model.blocks.names)
     # x, y, rotation, vx, vy, omega first, then whatever the solver adds (e.g. stresses).
     columns = list(HISTORY_COLUMNS_2D)
     columns += [c for c in solver.state_columns() if c not in columns]
+
+    folder = None
+    ckpt = None
+    fingerprint = None
+    if outdir is not None:
+        if resume:
+            # Read and check before touching anything in the folder.
+            fingerprint = scene_fingerprint(scene)
+            ckpt = read_checkpoint(outdir.path / CHECKPOINT_FILE, where=scene.source)
+            check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
+        else:
+            _check_output_size(scene, model, columns, len(hist_times), len(frame_times), outdir)
+        folder = outdir.prepare(resume=resume, overwrite=overwrite)
+    checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
+    if checkpoints_on and fingerprint is None:
+        fingerprint = scene_fingerprint(scene)
+    frames = _Frames(folder / "frames" if folder else None, cfg_out.contacts, outdir)
+
     times: list[float] = []
     rows: dict[str, list] = {c: [] for c in columns}
     appender = HistoryAppender(folder, names, columns) if folder else None
@@ -317,6 +536,10 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             return
         tw = wallclock.perf_counter()
         n_bytes, sha = appender.sync()
+        ostate.committed_bytes = n_bytes  # a row boundary, durable
+        outdir.sync()  # the frames' records are durable before a checkpoint relies on them
+        if not outdir.owns(CHECKPOINT_FILE):
+            outdir.claim(CHECKPOINT_FILE)
         n_checkpoints += 1
         write_checkpoint(
             folder / CHECKPOINT_FILE,
@@ -335,6 +558,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             },
             solver=solver.checkpoint_state(),
         )
+        ostate.committed_time = solver.time
         checkpoint_s += wallclock.perf_counter() - tw
 
     if ckpt is not None:
@@ -343,6 +567,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         t_read, cols = appender.resume(
             int(r["history_bytes"]), str(r["history_sha256"]), int(r["n_records"])
         )
+        ostate.appender = appender  # from here on, a failure cuts back to this prefix
+        ostate.committed_bytes = int(r["history_bytes"])
+        ostate.committed_time = solver.time
         times = [float(t) for t in t_read]
         if list(cols) != columns:
             raise RockdemError(
@@ -350,7 +577,7 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 f"this run writes {columns}; run without --resume to start over"
             )
         rows = {c: list(cols[c]) for c in columns}
-        frames.resume(np.atleast_1d(r["frame_times"]))
+        frames.resume(np.atleast_1d(r["frame_times"]), overwrite)
         k_next = int(r["next_event"])
         finished = bool(r["finished"])
         status = int(r["status"])
@@ -358,7 +585,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
         n_checkpoints = int(r["checkpoints"])
         resumed_from = solver.steps
     elif appender is not None:
+        outdir.claim(HISTORY_PARTIAL)
         appender.start()
+        ostate.appender = appender
     if ckpt is None:
         record(0.0, True, True)
 
@@ -366,18 +595,32 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
+
+    def interrupted(k: int) -> RunInterrupted:
+        checkpoint(k)
+        src = scene.source or "SCENE"
+        return RunInterrupted(
+            f"{scene.source + ': ' if scene.source else ''}interrupted (Ctrl-C) at t = "
+            f"{solver.time:.6g} s (step {solver.steps}); checkpoint written: continue with "
+            f"`rockdem run {src} --out {folder} --resume`",
+            resumable=True,
+        )
+
     try:
-        with Progress(duration, enabled=progress) as bar:
+        with Progress(duration, enabled=progress) as bar, _Interrupt(checkpoints_on) as stop:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
                 if checkpoints_on:
-                    status = solver.advance(t_next, **schedule.pause_kwargs())
+                    status = solver.advance(t_next, **stop.pause_kwargs(schedule.pause_kwargs()))
                 else:
                     status = solver.advance(t_next)
                 if status == K.PAUSED:
                     status = K.OK
-                    checkpoint(k_next)
-                    schedule.reset(solver.steps)
+                    if stop.requested:
+                        raise interrupted(k_next)
+                    if schedule.due(solver.steps):
+                        checkpoint(k_next)
+                        schedule.reset(solver.steps)
                     continue
                 if status != K.OK:
                     # Unstable or equilibrium: the solver holds the last good state; record it
@@ -397,6 +640,8 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
                 record(t_next, on_frame, on_hist)
                 k_next += 1
                 bar.update(t_next)
+                if k_next < len(events) and stop.requested:
+                    raise interrupted(k_next)
                 if k_next < len(events) and schedule.due(solver.steps):
                     checkpoint(k_next)
                     schedule.reset(solver.steps)
@@ -456,7 +701,9 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
     if folder is not None:
         from rockdem.io.results import write_summary_json
 
-        appender.publish()
+        outdir.claim(HISTORY_FILE)
+        outdir.record(HISTORY_FILE, *appender.publish())
+        ostate.published = True
         if cfg_out.figure:
             from rockdem.viz.figures import plot_blocks
 
@@ -464,23 +711,29 @@ def run(scene: Scene, out=None, progress: bool | None = None, resume: bool = Fal
             x0 = np.zeros_like(solver.pos)
             x0[:, :2] = solver.pos0
             disp = np.hypot(*(solver.pos[:, :2] - solver.pos0).T)
-            plot_blocks(
-                folder / "figure.png",
-                _world_outline(b, x0),
-                b.outline_offsets,
-                _solver_outline(solver),
-                b.outline_offsets,
-                disp,
-                title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
-                fixed=b.kind == 1,
-            )
+            with outdir.writing("figure.png") as path:
+                plot_blocks(
+                    path,
+                    _world_outline(b, x0),
+                    b.outline_offsets,
+                    _solver_outline(solver),
+                    b.outline_offsets,
+                    disp,
+                    title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                    fixed=b.kind == 1,
+                )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None
         if bond_csv is not None:  # RBSM bonds: final state and breaking time of every bond
             from rockdem.io.atomic import atomic_write_text
 
-            atomic_write_text(folder / "bonds.csv", bond_csv)
+            with outdir.writing("bonds.csv") as path:
+                atomic_write_text(path, bond_csv)
         summary["wall_time_s"] = wallclock.perf_counter() - wall0
-        write_summary_json(folder / "summary.json", summary)
+        with outdir.writing("summary.json") as path:
+            write_summary_json(path, summary)
+        for series in frames._claimed:
+            outdir.record(f"frames/{series}")
+        outdir.sync()
     return Result(
         history=history,
         summary=summary,

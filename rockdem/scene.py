@@ -968,6 +968,8 @@ class Solver:
         return self.damping.factor if isinstance(self.damping, Damping) else 0.0
 
 
+#: Largest predicted output of one run when ``[output] max_output_gb`` is not given (GB).
+DEFAULT_MAX_OUTPUT_GB = 20.0
 #: Wall-clock interval of checkpoints when ``[output] checkpoint`` is not given (s).
 DEFAULT_CHECKPOINT_SECONDS = 60.0
 
@@ -1010,7 +1012,9 @@ class Output:
     """``[output]``: history ``interval`` (s, default duration/100), VTK ``frame_interval`` (s,
     default the larger of interval and duration/50), ``figure`` and ``contacts`` (write contact
     points and forces with each frame), ``checkpoint`` (a :class:`Checkpoints` table, default
-    every 60 s of wall time; ``"none"`` or None: no checkpoint files)."""
+    every 60 s of wall time; ``"none"`` or None: no checkpoint files), ``max_output_gb``
+    (largest predicted size of the outputs, GB = 1e9 bytes; a larger run is refused before it
+    starts)."""
 
     interval: float | None = None
     frame_interval: float | None = None
@@ -1019,9 +1023,13 @@ class Output:
     checkpoint: Checkpoints | dict | str | None = field(
         default_factory=lambda: Checkpoints(every_seconds=DEFAULT_CHECKPOINT_SECONDS)
     )
+    max_output_gb: float = DEFAULT_MAX_OUTPUT_GB
 
     def __post_init__(self):
         where = "[output]"
+        self.max_output_gb = _number(
+            self.max_output_gb, "max_output_gb", where, positive=True, unit="GB"
+        )
         for key in ("interval", "frame_interval"):
             v = getattr(self, key)
             if v is not None:

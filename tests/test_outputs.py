@@ -94,30 +94,45 @@ def test_atomic_write_text_bytes_and_savez(tmp_path):
 
 
 def test_prepare_output_dir_removes_previous_outputs_only(tmp_path):
+    """A folder rockdem did not write (no manifest) is refused as it is; with overwrite only
+    the files carrying rockdem's output names (and its own temporaries) are replaced: the
+    user's notes.tmp, crash.tmp, folders and files in frames/ stay (issue 21 item 2)."""
     out = tmp_path / "run"
     (out / "frames" / "sub").mkdir(parents=True)
     (out / "frames" / "blocks_0000.vtu").write_text("x")
     (out / "frames" / "sub" / "deep.vtu").write_text("x")
+    (out / "frames" / "photo.jpg").write_text("mine")
     for name in (
         "history.csv",
         "summary.json",
         "figure.png",
         "checkpoint.npz",
-        "checkpoint_0010.npz",
-        ".history.csv.abc123.tmp",
-        "crash.tmp",
+        ".history.csv.abc12345.tmp",
     ):
         (out / name).write_text("old")
-    (out / "notes.txt").write_text("mine")
+    for name in ("notes.txt", "notes.tmp", "crash.tmp", "checkpoint_0010.npz", "checkpoint.txt"):
+        (out / name).write_text("mine")
     (out / "my_analysis").mkdir()
     (out / "my_analysis" / "history.csv").write_text("mine too")
-    (out / "checkpoint.txt").write_text("not a checkpoint archive")
+    before = sorted(os.listdir(out))
 
-    result = prepare_output_dir(out)
+    with pytest.raises(RockdemError, match="did not write.*--overwrite"):
+        prepare_output_dir(out)
+    assert sorted(os.listdir(out)) == before  # refused: nothing touched
+
+    result = prepare_output_dir(out, overwrite=True)
 
     assert result == out
-    assert sorted(os.listdir(out)) == ["checkpoint.txt", "frames", "my_analysis", "notes.txt"]
-    assert os.listdir(out / "frames") == []
+    assert [n for n in sorted(os.listdir(out)) if not n.startswith(".")] == [
+        "checkpoint.txt",
+        "checkpoint_0010.npz",
+        "crash.tmp",
+        "frames",
+        "my_analysis",
+        "notes.tmp",
+        "notes.txt",
+    ]
+    assert sorted(os.listdir(out / "frames")) == ["photo.jpg", "sub"]
     assert (out / "notes.txt").read_text() == "mine"
     assert (out / "my_analysis" / "history.csv").read_text() == "mine too"
 
@@ -147,7 +162,9 @@ def test_prepare_output_dir_does_not_follow_frames_symlink(tmp_path):
         (out / "frames").symlink_to(elsewhere, target_is_directory=True)
     except OSError:
         pytest.skip("symlinks not available")
-    prepare_output_dir(out)
+    with pytest.raises(RockdemError, match="'frames'"):
+        prepare_output_dir(out)
+    prepare_output_dir(out, overwrite=True)
     assert (elsewhere / "data.vtu").read_text() == "keep"
     assert (out / "frames").is_dir() and not (out / "frames").is_symlink()
 
@@ -441,14 +458,18 @@ def test_importing_output_modules_is_light():
 
 
 def test_resume_folder_drops_temporaries_of_a_killed_write_and_keeps_outputs(tmp_path):
-    """A SIGKILL during an atomic write leaves ``.name.XXXX.tmp`` behind; the folder of a
-    resumed run (keep=True) loses exactly those, never an output."""
+    """A SIGKILL during an atomic write leaves ``.name.XXXXXXXX.tmp`` behind; the folder of a
+    resumed run (keep=True) loses exactly those, never an output nor a user's file."""
     from rockdem.io.atomic import TMP_SUFFIX, prepare_output_dir
 
+    prepare_output_dir(tmp_path)  # a rockdem folder (with its manifest)
     frames = tmp_path / "frames"
-    frames.mkdir()
     outputs = [tmp_path / "history.partial.csv", frames / "blocks_0000.vtu", tmp_path / "x.txt"]
-    leftovers = [frames / f".blocks_0001.vtu.ab12{TMP_SUFFIX}", tmp_path / f".s.json.q{TMP_SUFFIX}"]
+    outputs += [tmp_path / "notes.tmp", tmp_path / f".notes.txt.ab12cd34{TMP_SUFFIX}"]
+    leftovers = [
+        frames / f".blocks_0001.vtu.ab12cd34{TMP_SUFFIX}",
+        tmp_path / f".summary.json.q1w2e3r4{TMP_SUFFIX}",
+    ]
     for p in outputs + leftovers:
         p.write_text("x")
     prepare_output_dir(tmp_path, keep=True)

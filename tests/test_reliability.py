@@ -610,7 +610,8 @@ def test_new_run_replaces_previous_outputs_completely(tmp_path):
     short = _stack(duration=0.02, interval=0.01)
     short.output.checkpoint = None
     runner.run(short, out=tmp_path)
-    assert sorted(os.listdir(tmp_path)) == ["frames", "history.csv", "notes.txt", "summary.json"]
+    visible = sorted(n for n in os.listdir(tmp_path) if not n.startswith("."))
+    assert visible == ["frames", "history.csv", "notes.txt", "summary.json"]
     assert sorted(os.listdir(tmp_path / "frames")) == [
         "blocks_0000.vtu",
         "blocks_0001.vtu",

@@ -4,8 +4,8 @@ Every rockdem output goes through this module. The data are written to a tempora
 *same* folder as the target (so that the final :func:`os.replace` is a rename within one file
 system, which POSIX and Windows both perform atomically), flushed and fsynced, and only then
 renamed over the target. A crash, a full disk or an exception in the middle of writing therefore
-never leaves a truncated ``history.csv`` or frame behind; at worst a ``*.tmp`` leftover, which
-:func:`prepare_output_dir` removes on the next run.
+never leaves a truncated ``history.csv`` or frame behind; at worst a ``.<name>.<random>.tmp``
+leftover, which the next run in that folder removes (:mod:`rockdem.io.outdir`).
 """
 
 from __future__ import annotations
@@ -13,14 +13,11 @@ from __future__ import annotations
 import contextlib
 import os
 import pathlib
-import shutil
 import tempfile
 from collections.abc import Iterator
 from typing import IO, Any
 
 import numpy as np
-
-from rockdem.errors import RockdemError
 
 __all__ = [
     "TMP_SUFFIX",
@@ -35,12 +32,6 @@ __all__ = [
 
 #: Suffix of every temporary file; :func:`prepare_output_dir` removes leftovers with it.
 TMP_SUFFIX = ".tmp"
-
-# Files and folders a previous run may have left in an output folder. Only these are removed
-# by prepare_output_dir, so a user's notes or scripts next to the results survive.
-_OUTPUT_FILES = ("history.csv", "summary.json", "figure.png", "bonds.csv")
-_OUTPUT_DIRS = ("frames",)
-_OUTPUT_GLOBS = ("checkpoint*.npz", "*" + TMP_SUFFIX)
 
 _umask_cache: int | None = None
 
@@ -230,20 +221,25 @@ def atomic_savez(path: str | os.PathLike, **arrays: Any) -> None:
         np.savez(f, **arrays)
 
 
-def prepare_output_dir(out: str | os.PathLike, keep: bool = False) -> pathlib.Path:
-    """Create an output folder and clear the outputs of a previous run from it.
+def prepare_output_dir(
+    out: str | os.PathLike, keep: bool = False, overwrite: bool = False
+) -> pathlib.Path:
+    """Create an output folder and clear the outputs of a previous rockdem run from it.
 
-    Removes only what rockdem writes: ``history.csv``, ``summary.json``, ``figure.png``,
-    ``bonds.csv``, ``checkpoint*.npz``, the whole ``frames/`` folder and ``*.tmp`` leftovers of
-    interrupted writes. Any other file in `out` is kept. Then ``out/frames`` is created.
+    A thin wrapper of :class:`rockdem.io.outdir.OutputFolder` (which the runner uses, with the
+    folder locked for the whole run): only the files the folder's manifest lists are removed,
+    never a file rockdem did not write; a folder with files but no manifest is refused unless
+    ``overwrite``. Then ``out/frames`` is created.
 
     Parameters
     ----------
     out : str or os.PathLike
         Output folder; created with its parents if missing.
     keep : bool, default False
-        If True (to continue a run from a checkpoint), remove only the ``*.tmp`` leftovers of
-        interrupted writes in `out` and ``out/frames``; keep every output.
+        If True (to continue a run from a checkpoint), remove only the leftover temporaries of
+        interrupted writes; keep every output.
+    overwrite : bool, default False
+        Accept a folder rockdem did not write, replacing only files with rockdem's output names.
 
     Returns
     -------
@@ -252,44 +248,11 @@ def prepare_output_dir(out: str | os.PathLike, keep: bool = False) -> pathlib.Pa
 
     Raises
     ------
-    RockdemError
-        If `out` (or ``out/frames``) exists but is not a folder, or cannot be created.
+    OutputError
+        If `out` is not a folder, cannot be created or written, is in use by another run, or
+        holds files rockdem did not write (without ``overwrite``).
     """
-    out = pathlib.Path(out)
-    if out.exists() and not out.is_dir():
-        raise RockdemError(f"output folder {str(out)!r} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RockdemError(f"cannot create output folder {str(out)!r}: {exc}") from exc
+    from rockdem.io.outdir import OutputFolder
 
-    if not keep:
-        stale: list[pathlib.Path] = [out / name for name in _OUTPUT_FILES]
-        for pattern in _OUTPUT_GLOBS:
-            stale.extend(out.glob(pattern))
-        for p in stale:
-            # Only regular files (or symlinks, which are unlinked, never followed): a folder
-            # that happens to be called "history.csv" is the user's, not ours.
-            if p.is_symlink() or p.is_file():
-                p.unlink(missing_ok=True)
-        for name in _OUTPUT_DIRS:
-            d = out / name
-            if d.is_symlink():
-                # Never rmtree through a link: it would delete the user's data elsewhere.
-                d.unlink()
-            elif d.is_dir():
-                shutil.rmtree(d)
-
-    else:
-        # A run killed while writing leaves its temporary files behind (a SIGKILL gives the
-        # writer no chance to remove them); they are never outputs, so a resumed run drops them.
-        for folder in (out, out / "frames"):
-            for p in folder.glob("*" + TMP_SUFFIX) if folder.is_dir() else ():
-                if p.is_symlink() or p.is_file():
-                    p.unlink(missing_ok=True)
-
-    frames = out / "frames"
-    if frames.exists() and not frames.is_dir():
-        raise RockdemError(f"{str(frames)!r} exists and is not a folder")
-    frames.mkdir(exist_ok=True)
-    return out
+    with OutputFolder.acquire(out) as folder:
+        return folder.prepare(resume=keep, overwrite=overwrite)

@@ -24,8 +24,10 @@ formatting, key order, moving or renaming the file, or writing the same scene in
 invalidate a checkpoint, while any change of a value does — including ones that only change
 outputs (intervals, frames with contacts), because a resumed run must give the very files the
 uninterrupted run gives. Left out: ``source`` (the file name), ``[output] checkpoint`` (how
-often to checkpoint changes nothing in the results) and ``[output] figure`` (drawn once, at the
-end). The rockdem
+often to checkpoint changes nothing in the results), ``[output] figure`` (drawn once, at the
+end), ``[output] max_output_gb`` (a limit, not a result) and ``motion.record`` (the record's
+path depends on the working directory; its samples, the ``acceleration`` table read from it,
+are hashed). The rockdem
 version is part of the check because a bit-for-bit continuation needs the same kernels. The
 canonical text is stored too, so that a refusal can say which table and key changed.
 
@@ -82,7 +84,16 @@ FORMAT = "rockdem-checkpoint"
 FORMAT_VERSION = 1
 
 # Scene attributes left out of the fingerprint (see the module docstring).
-_UNHASHED = {("Scene", "source"), ("Output", "checkpoint"), ("Output", "figure")}
+# ``Motion.record`` is the path of a record file, which depends on the working directory; the
+# record's samples (its ``acceleration`` table) are hashed instead. ``max_output_gb`` only
+# limits what may be written.
+_UNHASHED = {
+    ("Scene", "source"),
+    ("Output", "checkpoint"),
+    ("Output", "figure"),
+    ("Output", "max_output_gb"),
+    ("Motion", "record"),
+}
 # Scene attribute -> how the scene file spells the table (for messages).
 _TABLE_NAMES = {
     "scene": "[scene]",
@@ -257,15 +268,30 @@ def _unpack(a: np.ndarray) -> Any:
     return a.item() if a.ndim == 0 else a
 
 
-def read_checkpoint(path: str | os.PathLike) -> Checkpoint:
+def read_checkpoint(path: str | os.PathLike, where: str | None = None) -> Checkpoint:
     """Read a checkpoint written by :func:`write_checkpoint`.
+
+    Parameters
+    ----------
+    path : path
+        ``<out>/checkpoint.npz``.
+    where : str, optional
+        The scene file, prefixed to the error messages (``<file>: --resume: ...``).
 
     Raises
     ------
     RockdemError
         If the file is missing, unreadable or not a rockdem checkpoint.
     """
-    path = pathlib.Path(path)
+    try:
+        return _read_checkpoint(pathlib.Path(path))
+    except RockdemError as err:
+        if where is None:
+            raise
+        raise SceneError(str(err), f"{where}: --resume") from None
+
+
+def _read_checkpoint(path: pathlib.Path) -> Checkpoint:
     if not path.is_file():
         raise RockdemError(
             f"no checkpoint {str(path)!r} to resume from; run without --resume to start the run"
@@ -434,13 +460,15 @@ class HistoryAppender:
         os.fsync(self._file.fileno())
         return self._file.tell(), self._sha.copy().hexdigest()
 
-    def publish(self) -> None:
-        """Make the file durable and rename it to ``history.csv`` (atomic)."""
-        self.sync()
+    def publish(self) -> tuple[int, str]:
+        """Make the file durable and rename it to ``history.csv`` (atomic); return its size
+        and SHA-256."""
+        n_bytes, sha = self.sync()
         self._file.close()
         self._file = None
         os.replace(self.partial, self.final)
         _fsync_dir(self.folder)
+        return n_bytes, sha
 
     def close(self) -> None:
         """Close without publishing (the partial file stays for a later --resume)."""

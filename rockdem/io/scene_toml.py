@@ -7,10 +7,12 @@ syntax errors are reported with the file name and tomllib's line and column.
 
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
 from rockdem.errors import SceneError
+from rockdem.io.files import MAX_SCENE_BYTES, read_input_file
 from rockdem.scene import (
     Block,
     Bolt,
@@ -36,7 +38,9 @@ _ARRAY_TABLES = {"material", "joint", "block", "jointset", "mesh", "bond", "load
 _TABLES = {"scene", "domain", "contact", "solver", "output", "water", "seismic"}
 
 
-def scene_from_dict(data: dict, source: str | None = None) -> Scene:
+def scene_from_dict(
+    data: dict, source: str | None = None, *, allow_outside_files: bool = False
+) -> Scene:
     """Build and validate a Scene from the parsed TOML dictionary.
 
     Parameters
@@ -44,16 +48,19 @@ def scene_from_dict(data: dict, source: str | None = None) -> Scene:
     data : dict
         Output of ``tomllib.load``.
     source : str, optional
-        File name, prefixed to every error message.
+        File name, prefixed to every error message. Relative file paths in the scene (a
+        ``motion.record``) are relative to its folder.
+    allow_outside_files : bool, default False
+        Let file paths in the scene point outside the scene file's folder.
     """
     try:
-        scene = _scene_from_dict(data, source)
+        scene = _scene_from_dict(data, source, allow_outside_files)
     except SceneError as err:
         raise with_source(err, source) from None
     return scene.validate()  # its errors carry scene.source
 
 
-def _scene_from_dict(data: dict, source: str | None) -> Scene:
+def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False) -> Scene:
     if not isinstance(data, dict):
         raise SceneError(f"a scene must be a table of tables, got {type(data).__name__}")
     for key, value in data.items():
@@ -76,7 +83,7 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
     ]
     joints = [_joint(t, k) for k, t in enumerate(data.get("joint", []))]
     blocks = [
-        _from_table(Block, _resolve_record(t, source), _named("block", t, k))
+        _from_table(Block, _resolve_record(t, k, source, allow_outside), _named("block", t, k))
         for k, t in enumerate(data.get("block", []))
     ]
     jointsets = [
@@ -110,15 +117,24 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
     )
 
 
-def _resolve_record(t: dict, source: str | None) -> dict:
-    """A block table whose ``motion.record`` path is made relative to the scene file's folder."""
+def _resolve_record(t: dict, k: int, source: str | None, allow_outside: bool = False) -> dict:
+    """A block table whose ``motion.record`` path is resolved against the scene file's folder
+    (absolute, links followed) and refused if it leads outside that folder, unless
+    ``allow_outside``: a scene file received from elsewhere must not be able to read (and put
+    into the outputs) any file the user can read."""
     motion = t.get("motion")
     if not (source and isinstance(motion, dict) and isinstance(motion.get("record"), str)):
         return t
-    record = Path(motion["record"])
-    if record.is_absolute():
-        return t
-    return {**t, "motion": {**motion, "record": str(Path(source).parent / record)}}
+    folder = Path(os.path.realpath(Path(source).parent))
+    record = Path(os.path.realpath(folder / motion["record"]))
+    if not allow_outside and not record.is_relative_to(folder):
+        raise SceneError(
+            f"key 'record' = {motion['record']!r} leads outside the scene file's folder "
+            f"{str(folder)!r}; put the record next to the scene, or allow it with "
+            "`rockdem run --allow-outside-files` (load_scene(..., allow_outside_files=True))",
+            f"{_named('block', t, k)}.motion",
+        )
+    return {**t, "motion": {**motion, "record": str(record)}}
 
 
 def _named(table: str, t: dict, k: int) -> str:
@@ -138,13 +154,16 @@ def _joint(t: dict, k: int) -> Joint:
     return Joint(name=t["name"], law=t["law"], params=params, between=t.get("between"))
 
 
-def load_scene(path) -> Scene:
+def load_scene(path, *, allow_outside_files: bool = False) -> Scene:
     """Read and validate a scene file.
 
     Parameters
     ----------
     path : str or Path
-        A ``.toml`` scene file.
+        A ``.toml`` scene file: a regular file of at most
+        :data:`~rockdem.io.files.MAX_SCENE_BYTES`.
+    allow_outside_files : bool, default False
+        Let file paths in the scene (``motion.record``) lead outside the scene file's folder.
 
     Returns
     -------
@@ -156,14 +175,11 @@ def load_scene(path) -> Scene:
         With the file name, the table/key and what was expected.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes()
-    except OSError as err:
-        raise SceneError(f"cannot read scene file: {err.strerror}", str(path)) from None
+    text = read_input_file(path, MAX_SCENE_BYTES, "scene file")
     try:
         data = tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError:
         raise SceneError("scene file is not UTF-8 text", str(path)) from None
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"invalid TOML: {err}", str(path)) from None
-    return scene_from_dict(data, source=str(path))
+    return scene_from_dict(data, source=str(path), allow_outside_files=allow_outside_files)

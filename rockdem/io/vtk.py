@@ -13,6 +13,7 @@ splits the cells the same way, so files round-trip through ``meshio.read``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pathlib
@@ -24,7 +25,13 @@ import numpy as np
 
 from rockdem.io.atomic import atomic_write_bytes, commit_temporary, temporary_path
 
-__all__ = ["write_line_frame", "write_point_frame", "write_polygon_frame", "write_pvd"]
+__all__ = [
+    "PvdSeries",
+    "write_line_frame",
+    "write_point_frame",
+    "write_polygon_frame",
+    "write_pvd",
+]
 
 # meshio cell type for a polygon with this many vertices; others are "polygon".
 _FIXED_TYPES = {3: "triangle", 4: "quad"}
@@ -274,3 +281,86 @@ def write_pvd(
     ET.indent(root)
     data = ET.tostring(root, encoding="utf-8", xml_declaration=True)
     atomic_write_bytes(path, data + b"\n")
+
+
+# The bytes write_pvd ends every non-empty collection with; PvdSeries appends before them.
+_PVD_TAIL = b"  </Collection>\n</VTKFile>\n"
+_ATTR_ESCAPES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\n": "&#10;"}
+_ATTR_ESCAPES |= {"\r": "&#13;", "\t": "&#09;"}
+
+
+def _pvd_line(t: float, file: str, part: int = 0) -> bytes:
+    """One ``DataSet`` line exactly as :func:`write_pvd` writes it (ElementTree's escaping)."""
+    t = float(t)
+    if not math.isfinite(t):
+        raise ValueError(f"pvd entry: time must be finite, got {t}")
+    rel = "".join(_ATTR_ESCAPES.get(c, c) for c in str(file))
+    return (f'    <DataSet timestep="{t!r}" group="" part="{int(part)}" file="{rel}" />\n').encode()
+
+
+class PvdSeries:
+    """A ParaView collection that grows by one frame at a time in O(1).
+
+    Rewriting the whole ``.pvd`` at every frame costs O(n) per frame, O(n²) per run (5 000
+    frames: minutes). Here :meth:`append` writes the new ``DataSet`` line and the closing tags
+    over the old closing tags, in place: the bytes that extend the file are written first and
+    cut off again if that fails (a full disk leaves the old, complete file), then the old tail
+    is overwritten, which needs no new space. The file always equals what :func:`write_pvd`
+    writes for the same entries. A process killed in the middle of an append can leave a
+    broken file; ``--resume`` rewrites it from the checkpoint (:meth:`rewrite`, atomic).
+
+    Parameters
+    ----------
+    path : path
+        The ``.pvd`` file.
+    """
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+        self.entries: list[tuple[float, str]] = []
+
+    def rewrite(self, entries) -> None:
+        """Replace the file by one listing ``entries`` ((time, file) pairs), atomically."""
+        self.entries = [(float(t), str(f)) for t, f in entries]
+        write_pvd(self.path, self.entries)
+
+    def append(self, t: float, file: str) -> None:
+        """Add one frame (time in s, file relative to the ``.pvd``'s folder)."""
+        line = _pvd_line(t, file)
+        if not self.entries or not self._append_in_place(line):
+            self.rewrite([*self.entries, (t, file)])
+            return
+        self.entries.append((float(t), str(file)))
+
+    def _append_in_place(self, line: bytes) -> bool:
+        try:
+            fd = os.open(self.path, os.O_RDWR | getattr(os, "O_BINARY", 0))
+        except FileNotFoundError:
+            return False
+        try:
+            size = os.lseek(fd, 0, os.SEEK_END)
+            n = len(_PVD_TAIL)
+            if size < n:
+                return False
+            os.lseek(fd, size - n, os.SEEK_SET)
+            if os.read(fd, n) != _PVD_TAIL:
+                return False  # not the file we wrote: rewrite it whole
+            data = line + _PVD_TAIL
+            try:
+                _write_all(fd, size, data[n:])  # at the end: the file grows by len(line)
+            except BaseException:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(fd, size)
+                raise
+            _write_all(fd, size - n, data[:n])  # over the old closing tags: no new space
+        finally:
+            os.close(fd)
+        return True
+
+
+def _write_all(fd: int, offset: int, data: bytes) -> None:
+    """Write all of ``data`` at ``offset`` (unbuffered: an error leaves nothing pending)."""
+    os.lseek(fd, offset, os.SEEK_SET)
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]

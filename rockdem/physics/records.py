@@ -9,11 +9,13 @@ runs.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
 from rockdem.errors import SceneError
+from rockdem.io.files import MAX_RECORD_BYTES, read_input_file
 
 #: Accepted spellings of the acceleration unit and their factor to m/s² (None: times g).
 RECORD_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "g": None}
@@ -42,9 +44,10 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
     Raises
     ------
     SceneError
-        Unknown unit, unreadable file, a line without exactly two numbers, a non-finite value,
-        a time not after the previous one, or fewer than two samples; the message names the file
-        and the line.
+        Unknown unit, unreadable file (missing, not a regular file, larger than
+        :data:`~rockdem.io.files.MAX_RECORD_BYTES`, not UTF-8), a line without exactly two
+        decimal numbers, a non-finite value, a time not after the previous one, or fewer than
+        two samples; the message names the file and the line, never the file's content.
     """
     if unit not in RECORD_UNITS:
         raise SceneError(
@@ -53,13 +56,16 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
         )
     scale = RECORD_UNITS[unit] or float(g)
     p = Path(path)
+    data = read_input_file(p, MAX_RECORD_BYTES, "acceleration record", f"{where}.record {str(p)!r}")
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
         raise SceneError(
-            f"cannot read the acceleration record: {getattr(exc, 'strerror', None) or exc}",
+            "the acceleration record is not UTF-8 text; expected a CSV file",
             f"{where}.record {str(p)!r}",
         ) from None
+    # The file's content is never quoted in a message: a record path may name a file that is
+    # not a record at all (and not meant to be shown), so errors give the line and column only.
     times, values, header_seen = [], [], False
     for k, raw in enumerate(text.splitlines(), 1):
         line = raw.strip()
@@ -69,8 +75,7 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
         fields = [f.strip() for f in line.split(",")]
         if len(fields) != 2:
             raise SceneError(
-                f"{len(fields)} column(s) in {line!r}; expected 2: time (s), acceleration ({unit})",
-                loc,
+                f"{len(fields)} column(s); expected 2: time (s), acceleration ({unit})", loc
             )
         numeric = [_is_number(f) for f in fields]
         if not any(numeric) and not times and not header_seen:
@@ -78,10 +83,14 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
             continue
         if not all(numeric):
             col = "time" if not numeric[0] else "acceleration"
-            raise SceneError(f"{col} value {fields[numeric.index(False)]!r} is not a number", loc)
+            raise SceneError(
+                f"the {col} (column {numeric.index(False) + 1}) is not a decimal number such "
+                "as 0.01 or -2.5e-3",
+                loc,
+            )
         t, a = float(fields[0]), float(fields[1])
         if not (math.isfinite(t) and math.isfinite(a)):
-            raise SceneError(f"non-finite value in {line!r}", loc)
+            raise SceneError("a value is too large (not a finite number)", loc)
         if times and not t > times[-1]:
             raise SceneError(
                 f"time {t:g} s is not after the previous sample's {times[-1]:g} s; times must "
@@ -95,9 +104,10 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
     return np.array(times), np.array(values)
 
 
+# A plain decimal number (ASCII digits, optional exponent): Python's float() also accepts
+# "1_0" (= 10), "nan", "inf" and non-ASCII digits, none of which a record should contain.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+
 def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    return _NUMBER.fullmatch(text) is not None

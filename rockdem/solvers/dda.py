@@ -319,10 +319,12 @@ class DdaSolver:
         if len(bad):
             k = bad[np.argmax(overlap[bad] / limit[bad])]
             ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
+            from rockdem.geometry.overlap import initial_overlap_message
+
             raise SceneError(
-                f"blocks '{b.names[ia]}' and '{b.names[ib]}' overlap by {overlap[k]:.4g} m at "
-                f"the start, more than {self.model.contact.max_initial_overlap:g} of the smaller "
-                "block's size; move them apart (or raise [contact] max_initial_overlap)",
+                initial_overlap_message(
+                    b, ia, ib, overlap[k], self.model.contact.max_initial_overlap
+                ),
                 f"{src}[[block]] '{b.names[ia]}'",
             )
 
