@@ -477,7 +477,8 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
-        raise RockdemError(f"solver '{solver.method}' cannot resume from checkpoints yet")
+        where = f"{scene.source}: --resume: " if scene.source else ""
+        raise RockdemError(f"{where}solver '{solver.method}' cannot resume from checkpoints yet")
     cfg_out = scene.output
     duration = scene.solver.duration
     interval = cfg_out.interval or duration / 100.0
@@ -564,17 +565,20 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
     if ckpt is not None:
         r = ckpt.run
         solver.restore_state(ckpt.solver)
-        t_read, cols = appender.resume(
-            int(r["history_bytes"]), str(r["history_sha256"]), int(r["n_records"])
-        )
+        try:
+            t_read, cols = appender.resume(
+                int(r["history_bytes"]), str(r["history_sha256"]), int(r["n_records"])
+            )
+        except RockdemError as err:
+            raise outdir.error(str(err)) from None
         ostate.appender = appender  # from here on, a failure cuts back to this prefix
         ostate.committed_bytes = int(r["history_bytes"])
         ostate.committed_time = solver.time
         times = [float(t) for t in t_read]
         if list(cols) != columns:
-            raise RockdemError(
-                f"cannot resume: the history in {str(folder)!r} has columns {list(cols)}, "
-                f"this run writes {columns}; run without --resume to start over"
+            raise outdir.error(
+                f"cannot resume: the history has columns {list(cols)}, this run writes "
+                f"{columns}; run without --resume to start over"
             )
         rows = {c: list(cols[c]) for c in columns}
         frames.resume(np.atleast_1d(r["frame_times"]), overwrite)

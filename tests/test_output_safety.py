@@ -172,6 +172,18 @@ def test_second_run_into_a_locked_folder_gets_one_error_and_a_stale_lock_is_take
     assert not (out / LOCK_FILE).exists()  # released at the end
 
 
+def test_a_file_system_without_locks_runs_with_a_warning(tmp_path, monkeypatch):
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    with pytest.warns(OutputWarning, match="cannot lock files"):
+        r = runner.run(_stack(duration=0.02), out=tmp_path / "nfs")
+    assert r.status == "completed" and not (tmp_path / "nfs" / LOCK_FILE).exists()
+
+
 def test_concurrent_runs_into_one_folder_never_lose_outputs(tmp_path):
     """In process: while a run holds the folder (a hook in the middle of its run), the same
     run into that folder is refused before touching anything; the first one completes."""
@@ -261,7 +273,7 @@ def test_fifo_and_device_records_and_scenes_are_refused_at_once(tmp_path, monkey
 
     (scenes / "big.csv").write_text("0,0\n" * 400)
     monkeypatch.setattr(rec, "MAX_RECORD_BYTES", 1000)
-    with pytest.raises(SceneError, match="1.6e-03 MiB|expected at most"):
+    with pytest.raises(SceneError, match=r"has 0\.00153 MiB; expected at most 0\.000954 MiB"):
         rockdem.load_scene(_record_scene(scenes, "big.csv"))
     monkeypatch.setattr(st, "MAX_SCENE_BYTES", 100)
     with pytest.raises(SceneError, match="expected at most"):

@@ -143,8 +143,9 @@ def test_csv_record_equals_the_acceleration_table_bit_for_bit(tmp_path):
     ("content", "message"),
     [
         ("t,a\n0.0,1.0\n0.2,1.0\n0.1,1.0\n", r"bad.csv, line 4: time 0.1 s is not after"),
-        ("t,a\n0.0,1.0\n0.2\n", r"bad.csv, line 3: 1 column\(s\) in '0.2'; expected 2"),
-        ("0.0,1.0\n0.1,x\n", r"bad.csv, line 2: acceleration value 'x' is not a number"),
+        # The file's text is not quoted (issue 21 item 5): line and column only.
+        ("t,a\n0.0,1.0\n0.2\n", r"bad.csv, line 3: 1 column\(s\); expected 2"),
+        ("0.0,1.0\n0.1,x\n", r"bad.csv, line 2: the acceleration \(column 2\) is not a decimal"),
         ("0.0,1.0\n0.0,2.0\n", r"bad.csv, line 2: time 0 s is not after"),
         ("0.0,1.0\n", r"bad.csv: 1 sample\(s\); expected at least 2"),
     ],

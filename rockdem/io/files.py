@@ -40,7 +40,7 @@ def read_input_file(path, max_bytes: int, what: str, where: str | None = None) -
     max_bytes : int
         Largest accepted size.
     what : str
-        What the file is, for messages ("scene file", "acceleration record").
+        What the file is, for messages ("scene file", "the acceleration record").
     where : str, optional
         Location for the error (default: the path).
 
@@ -57,15 +57,15 @@ def read_input_file(path, max_bytes: int, what: str, where: str | None = None) -
     try:
         fd = os.open(p, flags)
     except OSError as exc:
-        raise SceneError(f"cannot read the {what}: {exc.strerror}", where) from None
+        raise SceneError(f"cannot read {what}: {exc.strerror}", where) from None
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
-            raise SceneError(f"the {what} is {kind}; expected a regular file", where)
+            raise SceneError(f"cannot read {what}: it is {kind}; expected a regular file", where)
         if st.st_size > max_bytes:
             raise SceneError(
-                f"the {what} has {st.st_size / 2**20:.3g} MiB; expected at most "
+                f"cannot read {what}: it has {st.st_size / 2**20:.3g} MiB; expected at most "
                 f"{max_bytes / 2**20:.3g} MiB (is this the right file?)",
                 where,
             )
@@ -77,14 +77,15 @@ def read_input_file(path, max_bytes: int, what: str, where: str | None = None) -
             except BlockingIOError:
                 block = b""
             except OSError as exc:
-                raise SceneError(f"cannot read the {what}: {exc.strerror}", where) from None
+                raise SceneError(f"cannot read {what}: {exc.strerror}", where) from None
             if not block:
                 break
             chunks.append(block)
             n += len(block)
         if n > max_bytes:
             raise SceneError(
-                f"the {what} is larger than {max_bytes / 2**20:.3g} MiB (is this the right file?)",
+                f"cannot read {what}: it is larger than {max_bytes / 2**20:.3g} MiB (is this "
+                "the right file?)",
                 where,
             )
         return b"".join(chunks)

@@ -39,7 +39,7 @@ import shutil
 import socket
 from collections.abc import Iterable, Iterator
 
-from rockdem.errors import OutputError
+from rockdem.errors import OutputError, OutputWarning
 
 #: Largest predicted output of one run (GB = 1e9 bytes) unless ``[output] max_output_gb``.
 from rockdem.scene import DEFAULT_MAX_OUTPUT_GB
@@ -121,7 +121,9 @@ def _sha256_file(path: pathlib.Path) -> tuple[int, str]:
 
 
 def _try_lock(fd: int) -> bool:
-    """Take an exclusive lock on ``fd`` without waiting; False if another process holds it."""
+    """Take an exclusive lock on ``fd`` without waiting; False if another process holds it.
+
+    Raises OSError (e.g. ENOLCK, ENOTSUP) if the file system cannot lock at all."""
     try:
         import fcntl
     except ImportError:  # Windows: a byte-range lock, also released when the process dies
@@ -220,7 +222,20 @@ class OutputFolder:
                 fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
                 raise self.os_error(exc, "write in it") from None
-            if not _try_lock(fd):
+            try:
+                locked = _try_lock(fd)
+            except OSError as exc:
+                # Some network file systems cannot lock at all: run unlocked, but say so.
+                import warnings
+
+                warnings.warn(
+                    f"output folder {str(self.path)!r}: the file system cannot lock files "
+                    f"({os_error_text(exc)}); nothing stops a second run into this folder",
+                    OutputWarning,
+                    stacklevel=2,
+                )
+                locked = True
+            if not locked:
                 try:
                     info = json.loads(os.read(fd, 4096) or b"{}")
                 except ValueError:

@@ -56,13 +56,14 @@ def read_record_csv(path, unit, g: float = 9.81, where: str = "motion"):
         )
     scale = RECORD_UNITS[unit] or float(g)
     p = Path(path)
-    data = read_input_file(p, MAX_RECORD_BYTES, "acceleration record", f"{where}.record {str(p)!r}")
+    loc = f"{where}.record {str(p)!r}"
+    data = read_input_file(p, MAX_RECORD_BYTES, "the acceleration record", loc)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise SceneError(
             "the acceleration record is not UTF-8 text; expected a CSV file",
-            f"{where}.record {str(p)!r}",
+            loc,
         ) from None
     # The file's content is never quoted in a message: a record path may name a file that is
     # not a record at all (and not meant to be shown), so errors give the line and column only.
