@@ -619,7 +619,7 @@ def test_cli_errors_name_the_scene_file(tmp_path, capsys):
     assert not (tmp_path / "none").exists()
 
 
-def test_coincident_blocks_message_gives_the_real_overlap():
+def test_coincident_blocks_message_gives_the_real_overlap(tmp_path):
     """Two identical blocks on top of one another overlap completely; the contact detector's
     corner depth is only about the rounding (0.02 m here), so the message gives the outlines'
     common area too: 100 % of the smaller block (DEM and DDA), 75 % for a 0.25 m offset."""
@@ -638,6 +638,10 @@ def test_coincident_blocks_message_gives_the_real_overlap():
     assert dda.solver.method == "dda"
     with pytest.raises(SceneError, match=r"share 1 m² \(100 % of the smaller block's area"):
         runner.run(dda)
+    # Refused before it started: the output folder it created is removed again.
+    with pytest.raises(SceneError, match="share 1 m²"):
+        runner.run(scene([base, *pair]), out=tmp_path / "never")
+    assert not (tmp_path / "never").exists()
     shifted = [block("c", rect(0, 0, 1, 1)), block("d", rect(0.25, 0, 1, 1))]
     with pytest.raises(SceneError, match=r"share 0\.75 m² \(75 % of the smaller"):
         runner.run(scene([base, *shifted]))

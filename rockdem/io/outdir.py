@@ -173,6 +173,7 @@ class OutputFolder:
         self.path = pathlib.Path(path)
         self.where = where
         self.owned: dict[str, dict] | None = None
+        self.created = False
         self._lock_fd: int | None = None
         self._manifest = None
 
@@ -207,6 +208,7 @@ class OutputFolder:
                 p.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise self.os_error(exc, "create it") from None
+            self.created = True
         self._lock()
         try:
             self.owned = self._read_manifest()
@@ -273,7 +275,9 @@ class OutputFolder:
         raise self.error("cannot take its lock file (it keeps being replaced)")
 
     def release(self) -> None:
-        """Close the manifest and drop the lock (idempotent; never raises for I/O)."""
+        """Close the manifest and drop the lock (idempotent; never raises for I/O). A folder
+        this object created and nothing was written into (a run refused before it started)
+        is removed again."""
         if self._manifest is not None:
             with contextlib.suppress(OSError):
                 self._manifest.close()
@@ -284,6 +288,10 @@ class OutputFolder:
             with contextlib.suppress(OSError):
                 os.close(self._lock_fd)
             self._lock_fd = None
+        if self.created:
+            with contextlib.suppress(OSError):
+                self.path.rmdir()  # only succeeds if empty
+            self.created = self.path.exists()
 
     def __enter__(self) -> OutputFolder:
         return self
