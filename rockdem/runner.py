@@ -39,7 +39,7 @@ import numpy as np
 
 from rockdem import __version__
 from rockdem.accuracy import assess as assess_accuracy
-from rockdem.errors import OutputError, OutputWarning, RockdemError, RunInterrupted
+from rockdem.errors import OutputError, OutputWarning, RockdemError, RunInterrupted, SceneError
 from rockdem.model import build_model
 from rockdem.results import HISTORY_COLUMNS_2D, History, Result
 from rockdem.scene import Scene
@@ -393,6 +393,7 @@ def run(
     out=None,
     progress: bool | None = None,
     resume: bool = False,
+    allow_large: bool = False,
     overwrite: bool = False,
 ) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
@@ -417,6 +418,9 @@ def run(
     overwrite : bool, default False
         Accept an output folder rockdem did not write: files with rockdem's output names in
         it are replaced, every other file is kept.
+    allow_large : bool, default False
+        Run even if the predicted number of time steps or of domain blocks exceeds the limits
+        of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
     Returns
     -------
@@ -442,13 +446,13 @@ def run(
     if out is None:
         if resume:
             raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-        return _run(scene, None, progress, False, False, None)
+        return _run(scene, None, progress, False, False, None, allow_large)
     if resume and not Path(out).is_dir():
         read_checkpoint(Path(out) / CHECKPOINT_FILE, where=scene.source)  # "no checkpoint"
     outdir = OutputFolder.acquire(out, where=scene.source)
     state = _OutputState(outdir)
     try:
-        return _run(scene, outdir, progress, resume, overwrite, state)
+        return _run(scene, outdir, progress, resume, overwrite, state, allow_large)
     except OSError as exc:
         state.abort()
         raise state.error(exc) from None
@@ -459,7 +463,9 @@ def run(
         outdir.release()
 
 
-def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) -> Result:
+def _run(
+    scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate, allow_large: bool
+) -> Result:
     from rockdem.io.checkpoint import (
         CHECKPOINT_FILE,
         HISTORY_FILE,
@@ -472,8 +478,17 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
     )
 
     wall0 = wallclock.perf_counter()
-    model = build_model(scene)
-    solver = make_solver(model)
+    from rockdem.limits import check_blocks, check_steps
+    from rockdem.scene import with_source
+
+    try:
+        check_blocks(scene, allow_large)
+        model = build_model(scene)
+        solver = make_solver(model)
+        if solver.method in ("dem", "dda"):
+            check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
+    except SceneError as err:
+        raise with_source(err, scene.source) from None
     setup_s = wallclock.perf_counter() - wall0
     can_checkpoint = hasattr(solver, "checkpoint_state") and hasattr(solver, "restore_state")
     if resume and not can_checkpoint:
@@ -595,7 +610,7 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
     if ckpt is None:
         record(0.0, True, True)
 
-    from rockdem.io.progress import Progress
+    from rockdem.io.progress import UPDATE_EVERY_S, Progress
 
     schedule = _Schedule(cfg_out.checkpoint if checkpoints_on else None)
     schedule.reset(solver.steps)
@@ -614,15 +629,22 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
         with Progress(duration, enabled=progress) as bar, _Interrupt(checkpoints_on) as stop:
             while not finished and k_next < len(events):
                 t_next = float(events[k_next])
-                if checkpoints_on:
-                    status = solver.advance(t_next, **stop.pause_kwargs(schedule.pause_kwargs()))
-                else:
-                    status = solver.advance(t_next)
+                pause = schedule.pause_kwargs() if checkpoints_on else {}
+                if bar.active:
+                    # Pause at a chunk boundary every UPDATE_EVERY_S of wall time to move the
+                    # bar on simulated time, not only at output events (a pause changes no
+                    # result: the solvers' chunk boundaries are not part of the state).
+                    wall = wallclock.perf_counter() + UPDATE_EVERY_S
+                    pw = pause.get("pause_wall")
+                    pause = {**pause, "pause_wall": wall if pw is None else min(pw, wall)}
+                # With checkpoints, also return every INTERRUPT_POLL_S to notice Ctrl-C.
+                status = solver.advance(t_next, **stop.pause_kwargs(pause))
                 if status == K.PAUSED:
                     status = K.OK
+                    bar.update(solver.time)
                     if stop.requested:
                         raise interrupted(k_next)
-                    if schedule.due(solver.steps):
+                    if checkpoints_on and schedule.due(solver.steps):
                         checkpoint(k_next)
                         schedule.reset(solver.steps)
                     continue
@@ -657,6 +679,9 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
             appender.close()
         raise
 
+    # A run that reached its last output event ends at that time exactly (the history's last
+    # row says so too); the solver's own clock is a sum of steps (e.g. 1.999999999999919 s).
+    t_end = float(events[-1]) if status == K.OK and k_next >= len(events) else solver.time
     history = History(
         time=np.asarray(times),
         names=names,
@@ -670,7 +695,7 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(status, "unstable"),
         "message": message,
-        "time": solver.time,
+        "time": t_end,
         "duration": duration,
         "steps": solver.steps,
         "n_blocks": model.blocks.n_blocks,
@@ -723,7 +748,7 @@ def _run(scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate) 
                     _solver_outline(solver),
                     b.outline_offsets,
                     disp,
-                    title=f"{scene.scene.name}: t = {solver.time:.4g} s ({summary['status']})",
+                    title=f"{scene.scene.name}: t = {t_end:.4g} s ({summary['status']})",
                     fixed=b.kind == 1,
                 )
         bond_csv = solver.bond_table() if hasattr(solver, "bond_table") else None
