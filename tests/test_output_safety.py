@@ -317,7 +317,7 @@ def test_output_size_is_estimated_and_refused_above_the_limit(tmp_path):
     sc.output.max_output_gb = 0.01
     with pytest.raises(OutputError, match=r"about 0\.0\d+ GB .* max_output_gb = 0\.01"):
         runner.run(sc, out=tmp_path / "big")
-    assert _visible(tmp_path / "big") == []  # refused before anything was written
+    assert not (tmp_path / "big").exists()  # refused before anything was written
     with pytest.raises(SceneError, match="max_output_gb"):
         rockdem.Output(max_output_gb=-1.0)
 
