@@ -41,6 +41,7 @@ from rockdem.scene import (  # noqa: E402
     Solver,
     Water,
 )
+from rockdem.scene_stages import Stage  # noqa: E402
 
 
 def run(scene, out=None, progress=None, resume=False, allow_large=False, overwrite=False):
@@ -49,7 +50,8 @@ def run(scene, out=None, progress=None, resume=False, allow_large=False, overwri
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``);
     ``allow_large=True`` runs a scene above the step or block limits of :mod:`rockdem.limits`
     (as ``rockdem run --allow-large``); ``overwrite=True`` accepts an output folder rockdem did
-    not write (``--overwrite``).
+    not write (``--overwrite``). A scene with ``[[stage]]`` tables runs stage by stage
+    (:func:`rockdem.stages.run_stages`) and returns a :class:`rockdem.stages.StagedResult`.
     """
     from rockdem.runner import run as _run
 
@@ -91,6 +93,7 @@ __all__ = [
     "Seismic",
     "Solver",
     "SolverError",
+    "Stage",
     "UnstableRunError",
     "Water",
     "factor_of_safety",

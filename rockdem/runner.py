@@ -90,6 +90,13 @@ def _world_outline(blocks, pos) -> np.ndarray:
     return out
 
 
+def displacement_origin(solver) -> np.ndarray:
+    """Positions (n_blocks, 2) the displacement outputs count from: ``solver.pos0`` (the start),
+    or a staged solver's ``displacement_origin`` (rockdem.stages: the analysis start or the
+    last stage that reset displacements)."""
+    return getattr(solver, "displacement_origin", solver.pos0)
+
+
 def _solver_outline(solver) -> np.ndarray:
     """The solver's current block outlines, (n_outline, 2): its own ``world_outline()`` when it
     has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
@@ -191,7 +198,7 @@ class _Frames:
         b = solver.model.blocks
         k = len(self.entries)
         name = f"blocks_{k:04d}.vtu"
-        disp = solver.pos[:, :2] - solver.pos0
+        disp = solver.pos[:, :2] - displacement_origin(solver)
         cells = {
             "block_id": np.arange(b.n_blocks),
             "kind": b.kind.astype(np.int64),
@@ -395,6 +402,8 @@ def run(
     resume: bool = False,
     allow_large: bool = False,
     overwrite: bool = False,
+    *,
+    start=None,
 ) -> Result:
     """Run a scene and return its :class:`~rockdem.results.Result`.
 
@@ -422,10 +431,18 @@ def run(
         Run even if the predicted number of time steps or of domain blocks exceeds the limits
         of :mod:`rockdem.limits` (otherwise refused before anything is computed or written).
 
+    start : optional
+        One stage of a staged analysis (internal, :mod:`rockdem.stages`): ``start.build()``
+        gives the model and the solver (started from the previous stage's state),
+        ``start.fingerprint`` ties the checkpoint to the stages so far, ``start.summary()`` is
+        added to the summary as ``stage``, and ``start.finish(solver)`` is called at the end.
+        A scene with ``[[stage]]`` tables is run by :func:`rockdem.stages.run_stages`.
+
     Returns
     -------
     Result
         ``status`` is ``completed``, ``equilibrium`` (quasi-static mode) or ``unstable``.
+        For a staged scene, a :class:`rockdem.stages.StagedResult`.
 
     Raises
     ------
@@ -443,16 +460,20 @@ def run(
     from rockdem.io.checkpoint import CHECKPOINT_FILE, read_checkpoint
     from rockdem.io.outdir import OutputFolder
 
+    if start is None and getattr(scene, "stages", None):
+        from rockdem.stages import run_stages
+
+        return run_stages(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
     if out is None:
         if resume:
             raise RockdemError("resume needs the output folder holding the checkpoint (--out)")
-        return _run(scene, None, progress, False, False, None, allow_large)
+        return _run(scene, None, progress, False, False, None, allow_large, start)
     if resume and not Path(out).is_dir():
         read_checkpoint(Path(out) / CHECKPOINT_FILE, where=scene.source)  # "no checkpoint"
     outdir = OutputFolder.acquire(out, where=scene.source)
     state = _OutputState(outdir)
     try:
-        return _run(scene, outdir, progress, resume, overwrite, state, allow_large)
+        return _run(scene, outdir, progress, resume, overwrite, state, allow_large, start)
     except OSError as exc:
         state.abort()
         raise state.error(exc) from None
@@ -464,7 +485,7 @@ def run(
 
 
 def _run(
-    scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate, allow_large: bool
+    scene: Scene, outdir, progress, resume: bool, overwrite: bool, ostate, allow_large: bool, start
 ) -> Result:
     from rockdem.io.checkpoint import (
         CHECKPOINT_FILE,
@@ -483,8 +504,11 @@ def _run(
 
     try:
         check_blocks(scene, allow_large)
-        model = build_model(scene)
-        solver = make_solver(model)
+        if start is None:
+            model = build_model(scene)
+            solver = make_solver(model)
+        else:
+            model, solver = start.build()
         if solver.method in ("dem", "dda"):
             check_steps(scene.solver.duration, solver.dt, solver.method, allow_large)
     except SceneError as err:
@@ -512,7 +536,7 @@ def _run(
     if outdir is not None:
         if resume:
             # Read and check before touching anything in the folder.
-            fingerprint = scene_fingerprint(scene)
+            fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
             ckpt = read_checkpoint(outdir.path / CHECKPOINT_FILE, where=scene.source)
             check_checkpoint(ckpt, fingerprint, solver.method, scene.source)
         else:
@@ -520,7 +544,7 @@ def _run(
         folder = outdir.prepare(resume=resume, overwrite=overwrite)
     checkpoints_on = folder is not None and can_checkpoint and cfg_out.checkpoint is not None
     if checkpoints_on and fingerprint is None:
-        fingerprint = scene_fingerprint(scene)
+        fingerprint = scene_fingerprint(scene) if start is None else start.fingerprint
     frames = _Frames(folder / "frames" if folder else None, cfg_out.contacts, outdir)
 
     times: list[float] = []
@@ -713,6 +737,8 @@ def _run(
         },
         "warnings": model.warnings,
     }
+    if start is not None:
+        summary["stage"] = start.summary()
     summary["accuracy"] = assess_accuracy(summary)
     contact_updates = summary.get("contact_updates", 0)
     execution = {
@@ -737,9 +763,11 @@ def _run(
             from rockdem.viz.figures import plot_blocks
 
             b = model.blocks
-            x0 = np.zeros_like(solver.pos)
-            x0[:, :2] = solver.pos0
-            disp = np.hypot(*(solver.pos[:, :2] - solver.pos0).T)
+            x0 = getattr(solver, "start_pos", None)  # a later stage: where it started
+            if x0 is None:
+                x0 = np.zeros_like(solver.pos)
+                x0[:, :2] = solver.pos0
+            disp = np.hypot(*(solver.pos[:, :2] - displacement_origin(solver)).T)
             with outdir.writing("figure.png") as path:
                 plot_blocks(
                     path,
@@ -763,6 +791,8 @@ def _run(
         for series in frames._claimed:
             outdir.record(f"frames/{series}")
         outdir.sync()
+    if start is not None:
+        start.finish(solver)
     return Result(
         history=history,
         summary=summary,

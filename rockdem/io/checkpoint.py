@@ -86,13 +86,15 @@ FORMAT_VERSION = 1
 # Scene attributes left out of the fingerprint (see the module docstring).
 # ``Motion.record`` is the path of a record file, which depends on the working directory; the
 # record's samples (its ``acceleration`` table) are hashed instead. ``max_output_gb`` only
-# limits what may be written.
+# limits what may be written. ``stages`` is hashed by rockdem.stages itself, per stage (the
+# stages up to that one), so a scene without stages keeps its fingerprint.
 _UNHASHED = {
     ("Scene", "source"),
     ("Output", "checkpoint"),
     ("Output", "figure"),
     ("Output", "max_output_gb"),
     ("Motion", "record"),
+    ("Scene", "stages"),
 }
 # Scene attribute -> how the scene file spells the table (for messages).
 _TABLE_NAMES = {
@@ -105,6 +107,7 @@ _TABLE_NAMES = {
     "contact": "[contact]",
     "solver": "[solver]",
     "output": "[output]",
+    "stages": "[[stage]]",
 }
 
 

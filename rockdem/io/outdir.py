@@ -347,6 +347,15 @@ class OutputFolder:
         self._manifest.flush()
         self.owned[entry["path"]] = entry
 
+    def open_manifest(self) -> None:
+        """Append to the folder's manifest (a new one if it has none) without preparing the
+        folder: for a caller adding files to a folder it prepared earlier (rockdem.stages'
+        top-level summary)."""
+        try:
+            self._open_manifest(fresh=self.owned is None)
+        except OSError as exc:
+            raise self.os_error(exc, "write in it") from None
+
     def claim(self, rel: str) -> pathlib.Path:
         """Record that rockdem is about to write ``rel`` (before the file exists)."""
         self._append({"path": rel})

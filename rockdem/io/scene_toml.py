@@ -34,7 +34,9 @@ from rockdem.scene import (
     with_source,
 )
 
-_ARRAY_TABLES = {"material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt"}
+_ARRAY_TABLES = {
+    "material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt", "stage",
+}  # fmt: skip
 _TABLES = {"scene", "domain", "contact", "solver", "output", "water", "seismic"}
 
 
@@ -83,7 +85,11 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
     ]
     joints = [_joint(t, k) for k, t in enumerate(data.get("joint", []))]
     blocks = [
-        _from_table(Block, _resolve_record(t, k, source, allow_outside), _named("block", t, k))
+        _from_table(
+            Block,
+            _resolve_record(t, _named("block", t, k), source, allow_outside),
+            _named("block", t, k),
+        )
         for k, t in enumerate(data.get("block", []))
     ]
     jointsets = [
@@ -114,10 +120,34 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
             _from_table(Bolt, t, _named("bolt", t, k)) for k, t in enumerate(data.get("bolt", []))
         ],
         seismic=_from_table(Seismic, data["seismic"], "[seismic]") if "seismic" in data else None,
+        stages=_stages(data.get("stage", []), source, allow_outside),
     )
 
 
-def _resolve_record(t: dict, k: int, source: str | None, allow_outside: bool = False) -> dict:
+def _stages(tables: list, source: str | None, allow_outside: bool = False) -> list:
+    """``[[stage]]`` tables (rockdem.scene_stages), motion records relative to the scene file."""
+    if not tables:
+        return []
+    from rockdem.scene_stages import stage_from_table
+
+    out = []
+    for k, t in enumerate(tables):
+        motion = t.get("motion")
+        if isinstance(motion, dict):
+            t = {
+                **t,
+                "motion": {
+                    b: _resolve_record(
+                        {"motion": m}, f"[[stage]] #{k + 1} motion '{b}'", source, allow_outside
+                    )["motion"]
+                    for b, m in motion.items()
+                },
+            }
+        out.append(stage_from_table(t, k))
+    return out
+
+
+def _resolve_record(t: dict, where: str, source: str | None, allow_outside: bool = False) -> dict:
     """A block table whose ``motion.record`` path is resolved against the scene file's folder
     (absolute, links followed) and refused if it leads outside that folder, unless
     ``allow_outside``: a scene file received from elsewhere must not be able to read (and put
@@ -132,7 +162,7 @@ def _resolve_record(t: dict, k: int, source: str | None, allow_outside: bool = F
             f"key 'record' = {motion['record']!r} leads outside the scene file's folder "
             f"{str(folder)!r}; put the record next to the scene, or allow it with "
             "`rockdem run --allow-outside-files` (load_scene(..., allow_outside_files=True))",
-            f"{_named('block', t, k)}.motion",
+            f"{where}.motion",
         )
     return {**t, "motion": {**motion, "record": str(record)}}
 
