@@ -308,7 +308,10 @@ def _quick_example(folder: Path, stage2: str = "", quake: float = 0.4) -> Path:
         "frame_interval = 0.25",
         "frame_interval = 0.1\nfigure = false\ncheckpoint = { every_steps = 300 }",
     )
-    text = text.replace('record = "records/', f'record = "{(CASES / "records").as_posix()}/')
+    # Records must lie in the scene's folder (issue 21 item 5): copy them next to the scene.
+    import shutil
+
+    shutil.copytree(CASES / "records", folder / "records", dirs_exist_ok=True)
     if stage2:
         text = text.replace(
             'name = "excavate-toe"\nsolve = "equilibrium"', f'name = "excavate-toe"\n{stage2}'
