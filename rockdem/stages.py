@@ -647,6 +647,9 @@ def _clean(folder: Path, planned: set[str]) -> None:
             prepare_output_dir(d)
             (d / HISTORY_PARTIAL).unlink(missing_ok=True)
             if d.name not in planned:
+                from rockdem.io.outdir import MANIFEST_FILE
+
+                (d / MANIFEST_FILE).unlink(missing_ok=True)  # its outputs are gone with it
                 rmdir(d / "frames")
                 rmdir(d)
 

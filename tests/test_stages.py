@@ -504,9 +504,18 @@ def test_resume_refuses_an_edited_stage_naming_it(tmp_path, capsys):
 
 def test_new_run_clears_the_stage_folders_of_an_earlier_run(tmp_path):
     path, _ = _scene(_incline(stages=_TWO_SHORT), tmp_path)
+    from rockdem.io.atomic import prepare_output_dir
+    from rockdem.io.outdir import OutputFolder
+
     out = tmp_path / "out"
-    (out / "stage-7-old" / "frames").mkdir(parents=True)
-    (out / "stage-7-old" / "summary.json").write_text("{}")
+    # An earlier run's folders, written as rockdem writes them (with their manifests: a
+    # folder of files rockdem did not write is refused, issue 21 item 2).
+    prepare_output_dir(out)
+    prepare_output_dir(out / "stage-7-old")
+    with OutputFolder.acquire(out / "stage-7-old") as od:
+        od.open_manifest()
+        with od.writing("summary.json") as p:
+            p.write_text("{}")
     (out / "notes.txt").write_text("mine")
     assert main(["run", str(path), "--out", str(out), "--no-progress", "--quiet"]) == 0
     assert not (out / "stage-7-old").exists()
