@@ -44,12 +44,13 @@ from rockdem.scene import (  # noqa: E402
 from rockdem.scene_stages import Stage  # noqa: E402
 
 
-def run(scene, out=None, progress=None, resume=False, allow_large=False):
+def run(scene, out=None, progress=None, resume=False, allow_large=False, overwrite=False):
     """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`.
 
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``);
     ``allow_large=True`` runs a scene above the step or block limits of :mod:`rockdem.limits`
-    (as ``rockdem run --allow-large``). A scene with ``[[stage]]`` tables runs stage by stage
+    (as ``rockdem run --allow-large``); ``overwrite=True`` accepts an output folder rockdem did
+    not write (``--overwrite``). A scene with ``[[stage]]`` tables runs stage by stage
     (:func:`rockdem.stages.run_stages`) and returns a :class:`rockdem.stages.StagedResult`.
     """
     import os
@@ -60,7 +61,14 @@ def run(scene, out=None, progress=None, resume=False, allow_large=False):
         raise RockdemError(f"out must be a folder path (str or os.PathLike) or None, got {out!r}")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    return _run(scene, out=out, progress=progress, resume=resume, allow_large=allow_large)
+    return _run(
+        scene,
+        out=out,
+        progress=progress,
+        resume=resume,
+        allow_large=allow_large,
+        overwrite=overwrite,
+    )
 
 
 def factor_of_safety(scene, joints=None, solver=None, tolerance=None, out=None, **kw):

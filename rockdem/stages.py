@@ -647,6 +647,9 @@ def _clean(folder: Path, planned: set[str]) -> None:
             prepare_output_dir(d)
             (d / HISTORY_PARTIAL).unlink(missing_ok=True)
             if d.name not in planned:
+                from rockdem.io.outdir import MANIFEST_FILE
+
+                (d / MANIFEST_FILE).unlink(missing_ok=True)  # its outputs are gone with it
                 rmdir(d / "frames")
                 rmdir(d)
 
@@ -720,9 +723,14 @@ def run_stages(
     summary["wall_time_s"] = wallclock.perf_counter() - wall0
     summary["resumed_from_stage"] = resumed_from
     if folder is not None:
+        from rockdem.io.outdir import OutputFolder
         from rockdem.io.results import write_summary_json
 
-        write_summary_json(folder / "summary.json", summary)
+        # Recorded in the folder's manifest: a later run may then replace it (and nothing else).
+        with OutputFolder.acquire(folder, where=scene.source) as od:
+            od.open_manifest()
+            with od.writing("summary.json") as path:
+                write_summary_json(path, summary)
     last = results[-1]
     return StagedResult(
         history=last.history,

@@ -12,6 +12,7 @@ import tomllib
 from pathlib import Path
 
 from rockdem.errors import SceneError
+from rockdem.io.files import MAX_SCENE_BYTES, read_input_file
 from rockdem.scene import (
     Block,
     Bolt,
@@ -39,7 +40,9 @@ _ARRAY_TABLES = {
 _TABLES = {"scene", "domain", "contact", "solver", "output", "water", "seismic"}
 
 
-def scene_from_dict(data: dict, source: str | None = None) -> Scene:
+def scene_from_dict(
+    data: dict, source: str | None = None, *, allow_outside_files: bool = False
+) -> Scene:
     """Build and validate a Scene from the parsed TOML dictionary.
 
     Parameters
@@ -47,10 +50,13 @@ def scene_from_dict(data: dict, source: str | None = None) -> Scene:
     data : dict
         Output of ``tomllib.load``.
     source : str, optional
-        File name, prefixed to every error message.
+        File name, prefixed to every error message. Relative file paths in the scene (a
+        ``motion.record``) are relative to its folder.
+    allow_outside_files : bool, default False
+        Let file paths in the scene point outside the scene file's folder.
     """
     try:
-        scene = _scene_from_dict(data, source)
+        scene = _scene_from_dict(data, source, allow_outside_files)
     except SceneError as err:
         raise with_source(err, source) from None
     except RecursionError:
@@ -64,7 +70,7 @@ def scene_from_dict(data: dict, source: str | None = None) -> Scene:
     return scene.validate(recheck=False)  # its errors carry scene.source; tables just built
 
 
-def _scene_from_dict(data: dict, source: str | None) -> Scene:
+def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False) -> Scene:
     if not isinstance(data, dict):
         raise SceneError(f"a scene must be a table of tables, got {type(data).__name__}")
     for key, value in data.items():
@@ -87,7 +93,11 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
     ]
     joints = [_joint(t, k) for k, t in enumerate(data.get("joint", []))]
     blocks = [
-        _from_table(Block, _resolve_record(t, source), _named("block", t, k))
+        _from_table(
+            Block,
+            _resolve_record(t, _named("block", t, k), source, allow_outside),
+            _named("block", t, k),
+        )
         for k, t in enumerate(data.get("block", []))
     ]
     jointsets = [
@@ -118,11 +128,11 @@ def _scene_from_dict(data: dict, source: str | None) -> Scene:
             _from_table(Bolt, t, _named("bolt", t, k)) for k, t in enumerate(data.get("bolt", []))
         ],
         seismic=_from_table(Seismic, data["seismic"], "[seismic]") if "seismic" in data else None,
-        stages=_stages(data.get("stage", []), source),
+        stages=_stages(data.get("stage", []), source, allow_outside),
     )
 
 
-def _stages(tables: list, source: str | None) -> list:
+def _stages(tables: list, source: str | None, allow_outside: bool = False) -> list:
     """``[[stage]]`` tables (rockdem.scene_stages), motion records relative to the scene file."""
     if not tables:
         return []
@@ -135,22 +145,34 @@ def _stages(tables: list, source: str | None) -> list:
             t = {
                 **t,
                 "motion": {
-                    b: _resolve_record({"motion": m}, source)["motion"] for b, m in motion.items()
+                    b: _resolve_record(
+                        {"motion": m}, f"[[stage]] #{k + 1} motion '{b}'", source, allow_outside
+                    )["motion"]
+                    for b, m in motion.items()
                 },
             }
         out.append(stage_from_table(t, k))
     return out
 
 
-def _resolve_record(t: dict, source: str | None) -> dict:
-    """A block table whose ``motion.record`` path is made relative to the scene file's folder."""
+def _resolve_record(t: dict, where: str, source: str | None, allow_outside: bool = False) -> dict:
+    """A block table whose ``motion.record`` path is resolved against the scene file's folder
+    (absolute, links followed) and refused if it leads outside that folder, unless
+    ``allow_outside``: a scene file received from elsewhere must not be able to read (and put
+    into the outputs) any file the user can read."""
     motion = t.get("motion")
     if not (source and isinstance(motion, dict) and isinstance(motion.get("record"), str)):
         return t
-    record = Path(motion["record"])
-    if record.is_absolute():
-        return t
-    return {**t, "motion": {**motion, "record": str(Path(source).parent / record)}}
+    folder = Path(os.path.realpath(Path(source).parent))
+    record = Path(os.path.realpath(folder / motion["record"]))
+    if not allow_outside and not record.is_relative_to(folder):
+        raise SceneError(
+            f"key 'record' = {motion['record']!r} leads outside the scene file's folder "
+            f"{str(folder)!r}; put the record next to the scene, or allow it with "
+            "`rockdem run --allow-outside-files` (load_scene(..., allow_outside_files=True))",
+            f"{where}.motion",
+        )
+    return {**t, "motion": {**motion, "record": str(record)}}
 
 
 def _named(table: str, t: dict, k: int) -> str:
@@ -170,13 +192,16 @@ def _joint(t: dict, k: int) -> Joint:
     return Joint(name=t["name"], law=t["law"], params=params, between=t.get("between"))
 
 
-def load_scene(path) -> Scene:
+def load_scene(path, *, allow_outside_files: bool = False) -> Scene:
     """Read and validate a scene file.
 
     Parameters
     ----------
     path : str or Path
-        A ``.toml`` scene file.
+        A ``.toml`` scene file: a regular file of at most
+        :data:`~rockdem.io.files.MAX_SCENE_BYTES`.
+    allow_outside_files : bool, default False
+        Let file paths in the scene (``motion.record``) lead outside the scene file's folder.
 
     Returns
     -------
@@ -192,10 +217,7 @@ def load_scene(path) -> Scene:
             f"load_scene needs the path of a scene file (str or os.PathLike), got {path!r}"
         )
     path = Path(path)
-    try:
-        text = path.read_bytes()
-    except OSError as err:
-        raise SceneError(f"cannot read scene file: {err.strerror}", str(path)) from None
+    text = read_input_file(path, MAX_SCENE_BYTES, "scene file")
     try:
         data = tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError:
@@ -208,4 +230,4 @@ def load_scene(path) -> Scene:
             "[x, y] points and lists of points",
             str(path),
         ) from None
-    return scene_from_dict(data, source=str(path))
+    return scene_from_dict(data, source=str(path), allow_outside_files=allow_outside_files)
