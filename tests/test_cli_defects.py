@@ -157,6 +157,10 @@ def test_every_frame_of_a_run_reads_back_with_meshio(tmp_path):
     import meshio
 
     path = _short("sliding_block", tmp_path, 0.1, "frame_interval = 0.02\nfigure = false\n")
+    # as placed, so that the first frame has no contact (the default settled start presses the
+    # block onto the incline before t = 0)
+    text = path.read_text(encoding="utf-8").replace("[solver]\n", '[solver]\nstart = "as-placed"\n')
+    path.write_text(text, encoding="utf-8")
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet", "--no-progress"]) == 0
     frames = sorted((out / "frames").glob("*.vtu"))
