@@ -28,8 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 
 from dda_common import incline_blocks, scene, wall_blocks  # noqa: E402
 
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 TARGET_STEP_2 = 100e-6  # s per step, 2-block incline
 TARGET_OCI_1E4 = 1.0  # s per open–close iteration, 1e4 blocks

@@ -85,8 +85,8 @@ OWN_FILES = [
     # the DEM contact loop and its ledger (the elastic energy is evaluated when the ledger is
     # read, not in every step) and the narrow phase (keeps dilated contacts): identical to the
     # "before" commit's but for this work's changes
-    "rockdem/solvers/dem_kernels.py",
-    "rockdem/solvers/dem.py",
+    "rockdem/solvers/dem/kernels.py",
+    "rockdem/solvers/dem/driver.py",
     "rockdem/contact/narrowphase2d.py",
 ]  # (model.py's capability check runs at build time only: not copied, so that other engineers'
 #    uncommitted edits of model.py stay out of the "after" tree)
@@ -138,8 +138,8 @@ def wall_scene(n_target: int, law: str, params: dict, steps_duration: float = 10
 def _forces_loop():
     from numba import njit
 
-    from rockdem.solvers.dem_kernels import contact_forces
-    from rockdem.solvers.rbsm_dem import no_bonds
+    from rockdem.solvers.dem.kernels import contact_forces
+    from rockdem.solvers.rbsm.cells import no_bonds
 
     bonds = no_bonds()
 
@@ -181,8 +181,8 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
     shared: the minimum is the least disturbed measurement).
     """
     import rockdem  # noqa: F401  (configures the numba cache)
-    from rockdem.model import build_model
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.model.model import build_model
+    from rockdem.solvers.dem.driver import DemSolver
 
     model = build_model(wall_scene(bricks, law, LAW_PARAMS[law]))
     solver = DemSolver(model)

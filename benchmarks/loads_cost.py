@@ -19,9 +19,9 @@ import argparse
 import time
 
 import rockdem
-from rockdem.model import build_model
-from rockdem.physics import loads as L
-from rockdem.solvers.dem import DemSolver
+from rockdem.interactions import loads as L
+from rockdem.model.model import build_model
+from rockdem.solvers.dem.driver import DemSolver
 
 
 def make_scene(side: int, water: bool, bolts: bool) -> rockdem.Scene:

@@ -27,10 +27,10 @@ import time
 import numpy as np
 
 import rockdem
-from rockdem.model import build_model
-from rockdem.scene import Bond, Mesh
-from rockdem.solvers import rbsm_kernels as RK
-from rockdem.solvers.dem import DemSolver
+from rockdem.model.model import build_model
+from rockdem.scene.scene import Bond, Mesh
+from rockdem.solvers.dem.driver import DemSolver
+from rockdem.solvers.rbsm import kernels as RK
 
 
 def scene(n: int, cells: str, bonded: bool, dt=None) -> rockdem.Scene:

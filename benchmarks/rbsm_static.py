@@ -28,9 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 
 from rbsm_common import uniaxial_scene  # noqa: E402
 
-from rockdem.model import build_model  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers import rbsm_kernels as RK  # noqa: E402
-from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
+from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 
 def run(n: int) -> dict:

@@ -22,9 +22,8 @@ from rockdem._jit_cache import configure_jit_cache  # noqa: E402
 
 configure_jit_cache()
 
-from rockdem.errors import RockdemError, SceneError, SolverError, UnstableRunError  # noqa: E402
-from rockdem.io.scene_toml import load_scene, scene_from_dict  # noqa: E402
-from rockdem.scene import (  # noqa: E402
+from rockdem.core.errors import RockdemError, SceneError, SolverError, UnstableRunError  # noqa: E402
+from rockdem.scene.scene import (  # noqa: E402
     Block,
     Bolt,
     Contact,
@@ -41,21 +40,23 @@ from rockdem.scene import (  # noqa: E402
     Solver,
     Water,
 )
-from rockdem.scene_stages import Stage  # noqa: E402
+from rockdem.scene.stages import Stage  # noqa: E402
+from rockdem.scene.toml import load_scene, scene_from_dict  # noqa: E402
 
 
 def run(scene, out=None, progress=None, resume=False, allow_large=False, overwrite=False):
-    """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.run`.
+    """Run ``scene`` (a Scene or a path to a scene file); see :func:`rockdem.runner.runner.run`.
 
     ``resume=True`` continues from the checkpoint in ``out`` (as ``rockdem run --resume``);
-    ``allow_large=True`` runs a scene above the step or block limits of :mod:`rockdem.limits`
+    ``allow_large=True`` runs a scene above the step or block limits of :mod:`rockdem.model.limits`
     (as ``rockdem run --allow-large``); ``overwrite=True`` accepts an output folder rockdem did
     not write (``--overwrite``). A scene with ``[[stage]]`` tables runs stage by stage
-    (:func:`rockdem.stages.run_stages`) and returns a :class:`rockdem.stages.StagedResult`.
+    (:func:`rockdem.runner.stages.run_stages`) and returns a
+    :class:`rockdem.runner.stages.StagedResult`.
     """
     import os
 
-    from rockdem.runner import run as _run
+    from rockdem.runner.runner import run as _run
 
     if out is not None and not isinstance(out, str | os.PathLike):
         raise RockdemError(f"out must be a folder path (str or os.PathLike) or None, got {out!r}")

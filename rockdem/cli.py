@@ -28,7 +28,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from rockdem.errors import RockdemError
+from rockdem.core.errors import RockdemError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -48,7 +48,7 @@ def _parser() -> argparse.ArgumentParser:
         "--allow-large",
         action="store_true",
         help="run even if the predicted time steps (> 1e8) or domain blocks (> 200 000) exceed "
-        "the limits (rockdem.limits)",
+        "the limits (rockdem.model.limits)",
     )
     r.add_argument(
         "--overwrite",
@@ -143,7 +143,7 @@ def _print_summary(s: dict) -> None:
 
 
 def _print_staged(s: dict) -> None:
-    """One line per stage of a staged run (rockdem.stages), then the analysis total."""
+    """One line per stage of a staged run (rockdem.runner.stages), then the analysis total."""
     print(
         f"{s['scene']}: {s['status']}: {s['stages_run']} of {s['n_stages']} stages, "
         f"t = {s['time']:.6g} s in all, {s['steps']} steps ({s['wall_time_s']:.2f} s wall)"
@@ -217,7 +217,7 @@ def _main(args) -> int:
         return validate_main(full=args.full, only=args.only, list_only=args.list)
     try:
         from rockdem import load_scene
-        from rockdem.runner import run
+        from rockdem.runner.runner import run
 
         out = _out_folder(args, str(Path("out") / Path(args.scene).stem))
         scene = load_scene(args.scene, allow_outside_files=args.allow_outside_files)
@@ -268,7 +268,7 @@ def _out_folder(args, default: str) -> str:
 def _show_output_warnings() -> None:
     """Inside ``catch_warnings``: hide Python warnings, but print rockdem's warnings about the
     size of the outputs as one ``warning:`` line each, before the run starts."""
-    from rockdem.errors import OutputWarning
+    from rockdem.core.errors import OutputWarning
 
     warnings.simplefilter("ignore")
     warnings.simplefilter("always", OutputWarning)
@@ -281,7 +281,7 @@ def _show_output_warnings() -> None:
 
 
 def _interrupted(args, exc: KeyboardInterrupt) -> int:
-    from rockdem.errors import RunInterrupted
+    from rockdem.core.errors import RunInterrupted
 
     if isinstance(exc, RunInterrupted):
         print(f"error: {exc.message}", file=sys.stderr)

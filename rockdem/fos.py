@@ -52,7 +52,7 @@ Coulomb and bilinear Coulomb: every friction angle (through tan φ), every cohes
 tensile strength, peak and residual, is divided by F; the bilinear envelope τ(σn) is then
 exactly τ(σn) / F. Stiffnesses, dilation and transition stresses are not reduced. Other laws
 (Barton–Bandis, continuously yielding, rate-and-state) have no single strength parameter
-that a factor divides consistently; ``fos`` refuses them with a :class:`~rockdem.errors.
+that a factor divides consistently; ``fos`` refuses them with a :class:`~rockdem.core.errors.
 RockdemError` naming the joint (choose the Coulomb joints with ``joints=`` or convert them).
 
 Units: SI (m, s, Pa); angles in degrees in the scene and the outputs.
@@ -68,8 +68,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rockdem.errors import RockdemError
-from rockdem.scene import Damping, Scene
+from rockdem.core.errors import RockdemError
+from rockdem.scene.scene import Damping, Scene
 
 #: Parameters divided by F (``tan`` ones through tan φ), per joint law.
 REDUCED_PARAMS = {
@@ -382,9 +382,9 @@ def trial_scene(scene: Scene, method: str, settings: FosSettings) -> tuple[Scene
 
 def _ratio_index(method: str) -> int:
     if method == "dem":
-        from rockdem.solvers.dem_kernels import A_RATIO
+        from rockdem.solvers.dem.kernels import A_RATIO
     else:
-        from rockdem.solvers.dda_step import A_RATIO
+        from rockdem.solvers.dda.step import A_RATIO
     return A_RATIO
 
 
@@ -411,9 +411,9 @@ def _run_trial(
 ):
     """Settle, weaken, and judge one trial; returns a :class:`Trial`. ``make(model)`` builds
     the solver (default: from the initial configuration; staged scenes: from the final
-    stage's state, rockdem.stages.solver_factory)."""
+    stage's state, rockdem.runner.stages.solver_factory)."""
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dem_kernels import OK
+    from rockdem.solvers.dem.kernels import OK
 
     w0 = wallclock.perf_counter()
     model.params[:] = table_settle
@@ -531,8 +531,8 @@ def factor_of_safety(
     RockdemError
         Invalid scene, no gravity, unknown joint, a law that cannot be reduced, bad settings.
     """
-    from rockdem.io.scene_toml import load_scene
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
+    from rockdem.scene.toml import load_scene
 
     w0 = wallclock.perf_counter()
     if not isinstance(scene, Scene):
@@ -560,7 +560,7 @@ def factor_of_safety(
     if scene.stages:
         # A staged scene: the trials start from the state at the end of the last stage, with
         # that stage's model (blocks removed, joints, water, bolts as they are then).
-        from rockdem.stages import final_state, solver_factory
+        from rockdem.runner.stages import final_state, solver_factory
 
         if method != "dem":
             raise FosError(

@@ -1,4 +1,4 @@
-"""The accuracy verdict of a run (rockdem/accuracy.py)."""
+"""The accuracy verdict of a run (rockdem/solvers/accuracy.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rockdem.accuracy import assess
+from rockdem.solvers.accuracy import assess
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 
@@ -108,7 +108,7 @@ _QUIET = {
     ],
 )
 def test_chatter_thresholds(chatter, verdict, word):
-    """The chatter rule of rockdem/accuracy.py, at the thresholds its docstring states."""
+    """The chatter rule of rockdem/solvers/accuracy.py, at the thresholds its docstring states."""
     out = assess(_summary(chatter={**_QUIET, **chatter}))
     assert out["verdict"] == verdict
     if word:

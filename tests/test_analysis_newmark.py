@@ -23,7 +23,7 @@ from rockdem.analysis import (
     newmark_sinusoid,
     read_acceleration_csv,
 )
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 G = 9.81
 REL = 1e-3

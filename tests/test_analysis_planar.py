@@ -21,7 +21,7 @@ from rockdem.analysis import (
     plane_geometry,
     water_forces,
 )
-from rockdem.errors import RockdemError
+from rockdem.core.errors import RockdemError
 
 EX = dict(HOEK_BRAY_PLANE)
 Z = 14.8038  # m, published crack depth

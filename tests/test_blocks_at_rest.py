@@ -13,11 +13,11 @@ from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.contact.face import face_forces
-from rockdem.errors import SceneError
-from rockdem.io.scene_toml import scene_from_dict
-from rockdem.model import build_model
-from rockdem.solvers import dem_kernels as K
-from rockdem.solvers.dem import DemSolver
+from rockdem.core.errors import SceneError
+from rockdem.model.model import build_model
+from rockdem.scene.toml import scene_from_dict
+from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem.driver import DemSolver
 
 L1 = L2 = 1.0  # m: the two end contacts of a face of D = 2 m
 H = 0.01  # m: blend width

@@ -1,4 +1,4 @@
-"""Rock bolts (rockdem.physics.bolts): hand solutions, yield, energy, scene input.
+"""Rock bolts (rockdem.interactions.bolts): hand solutions, yield, energy, scene input.
 
 The bolted block: a 2 m × 1 m block on a flat fixed base with gravity rotated by θ = 30°
 (VALIDATION.md V1's "equivalent" form), φ = 20°, and a bolt from the block's centroid 20 m into
@@ -19,7 +19,7 @@ import pytest
 from helpers import block, coulomb
 
 import rockdem
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 G = 9.81
 THETA = math.radians(30.0)
@@ -166,7 +166,7 @@ def test_yielding_bolt_saturates_and_books_its_plastic_work():
 
 def test_bolt_found_by_point_and_scene_errors(tmp_path):
     s = incline_scene([rockdem.Bolt(name="B1", a=A_POINT, b=B_POINT, stiffness=1e8)])
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
 
     m = build_model(s)
     assert m.bolts.blocks.tolist() == [[0, 1]]
@@ -184,7 +184,7 @@ def test_bolt_found_by_point_and_scene_errors(tmp_path):
         )
     with pytest.raises(SceneError, match="above 'yield_force'"):
         rockdem.Bolt(name="B", a=(0, 0), b=(1, 1), stiffness=1.0, yield_force=1.0, pretension=2.0)
-    from rockdem.io.scene_toml import load_scene
+    from rockdem.scene.toml import load_scene
 
     f = tmp_path / "s.toml"
     f.write_text(
@@ -219,8 +219,8 @@ stifness = 1e8
 
 
 def test_checkpoint_restore_continues_bit_for_bit_with_bolts_and_water():
-    from rockdem.model import build_model
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.model.model import build_model
+    from rockdem.solvers.dem.driver import DemSolver
 
     s = incline_scene(
         [rockdem.Bolt(name="B1", a=A_POINT, b=B_POINT, stiffness=2e5, yield_force=3000.0)],

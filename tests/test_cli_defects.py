@@ -19,7 +19,7 @@ import pytest
 import rockdem
 from rockdem import cli, runner, validate
 from rockdem.cli import main
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
@@ -201,8 +201,8 @@ def test_progress_moves_between_output_events(tmp_path, monkeypatch, method):
     import rockdem.io.progress as P
 
     monkeypatch.delenv("CI", raising=False)
-    import rockdem.solvers.dda as dda
-    import rockdem.solvers.dem as dem
+    import rockdem.solvers.dda.driver as dda
+    import rockdem.solvers.dem.driver as dem
 
     monkeypatch.setattr(P, "UPDATE_EVERY_S", 0.0)  # pause after every chunk...
     monkeypatch.setattr(dem, "CHUNK_SECONDS", 0.0)  # ... of 16 DEM steps
@@ -304,8 +304,8 @@ def _jointed(spacing: float, size: float = 100.0) -> rockdem.Scene:
 def test_predicted_block_count_bounds_the_cut():
     """The prediction made before cutting is an upper estimate of the real count, within 2x
     for two persistent sets."""
-    from rockdem.limits import predicted_blocks
-    from rockdem.model import build_model
+    from rockdem.model.limits import predicted_blocks
+    from rockdem.model.model import build_model
 
     sc = _jointed(1.0, size=8.0)
     n = build_model(sc).blocks.n_blocks
@@ -338,7 +338,7 @@ def test_a_run_of_1e12_steps_is_refused_with_its_cause(tmp_path, capsys):
 
 
 def test_limits_can_be_overridden():
-    from rockdem.limits import MAX_STEPS, check_steps
+    from rockdem.model.limits import MAX_STEPS, check_steps
 
     with pytest.raises(SceneError):
         check_steps(2.0, 2.0 / MAX_STEPS / 10, "dem")
@@ -349,14 +349,14 @@ def test_limits_can_be_overridden():
 def test_dda_first_wall_chunk_is_one_step(tmp_path, monkeypatch):
     """DDA assumed 1 ms per step before measuring: the first deadline-watching chunk was 200
     steps (minutes on a 2 500-block model). It is now one step, then measured."""
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda_step import PAUSED
+    from rockdem.solvers.dda.step import PAUSED
 
     model = build_model(rockdem.load_scene(_short("v1_incline_dda", tmp_path, 0.05)))
     make_solver(model).advance(0.01)  # compiled (or loaded from the cache) before timing
     s = make_solver(model)
-    import rockdem.solvers.dda as dda
+    import rockdem.solvers.dda.driver as dda
 
     assert s.advance(0.05, pause_wall=time.perf_counter()) == PAUSED
     assert s.steps == 1 and s._step_s > 0.0
@@ -399,9 +399,9 @@ def test_dda_restores_a_checkpoint_with_more_contacts_than_a_fresh_buffer():
     buffers, then copied that many rows out of the smaller fresh buffer (ValueError: could not
     broadcast (172,7) into (205,7)). A checkpoint taken early (step 100) must resume bit for
     bit."""
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda_step import PAUSED
+    from rockdem.solvers.dda.step import PAUSED
 
     model = build_model(_settling_grid())
     a = make_solver(model)

@@ -26,8 +26,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rockdem
-from rockdem.errors import SceneError
-from rockdem.model import build_model
+from rockdem.core.errors import SceneError
+from rockdem.model.model import build_model
 
 UTM = (5e5, 5e6)
 #: Largest difference of a translated (≤ 1e7 m) or scaled scene's motion, relative to the motion

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from rockdem.contact.layout import CH_LAW, N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import CH_LAW, N_CFLAG, N_CHIST
 from rockdem.laws import get_law
 from rockdem.laws.coulomb import STATE_OPEN, STATE_SLIP, STATE_STICK, coulomb_update
 

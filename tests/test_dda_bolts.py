@@ -1,4 +1,4 @@
-"""Rock bolts in DDA (rockdem.solvers.dda_interactions): hand solutions, yield, ledger, refusals.
+"""Rock bolts in DDA (rockdem.solvers.dda.interactions): hand solutions, yield, ledger, refusals.
 
 The bolted incline of tests/test_bolts.py (2 m × 1 m block on a flat fixed base, gravity rotated
 by θ = 30°, φ = 20°, bolt from the block into the base at θT = 36° from the normal, up-slope),
@@ -35,8 +35,8 @@ from test_bolts import (  # noqa: E402
 
 import rockdem  # noqa: E402
 from rockdem.fos import factor_of_safety  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 PHI = math.radians(20.0)
 

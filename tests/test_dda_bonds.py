@@ -1,4 +1,4 @@
-"""Bonded pairs (RBSM [[mesh]] + [[bond]]) in DDA (rockdem.solvers.dda_interactions).
+"""Bonded pairs (RBSM [[mesh]] + [[bond]]) in DDA (rockdem.solvers.dda.interactions).
 
 Each bond Gauss point is a pair of locked springs (Kawai kn, ks × the point's length share)
 between the two cells' material points; the cells are near-rigid (strain stiffness × 300) so
@@ -24,12 +24,12 @@ sys.path.insert(0, str(ROOT / "validation"))
 import rbsm_common as C  # noqa: E402
 
 import rockdem  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
-from rockdem.scene import Bond, Mesh  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.scene.scene import Bond, Mesh  # noqa: E402
 from rockdem.solvers import rbsm_kernels as RK  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
-from rockdem.solvers.dda_setup import BONDED_CELL_STIFFENING  # noqa: E402
-from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
+from rockdem.solvers.dda.setup import BONDED_CELL_STIFFENING  # noqa: E402
+from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 JOINT = rockdem.Joint(name="j", law="coulomb", params={"kn": 1e9, "ks": 1e9, "friction": 30.0})
 G = 9.81

@@ -15,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 
 from dda_common import block, rect, scene  # noqa: E402
 
-from rockdem.model import build_model  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers import dda_blocks as B  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 E, NU = 5e9, 0.25
 W, H = 2.0, 1.0  # block 2 m x 1 m with its lower-left corner at (1, 3)

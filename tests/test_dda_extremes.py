@@ -24,8 +24,8 @@ from dda_common import (  # noqa: E402
 )
 
 import rockdem  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 
 def test_block_on_a_corner_falls_onto_its_face():

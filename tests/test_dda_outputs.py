@@ -17,9 +17,9 @@ from dda_common import block, incline_blocks, newmark_scene, rect, scene, stack_
 import rockdem  # noqa: E402
 from rockdem.cli import main  # noqa: E402
 from rockdem.io.results import read_history_csv  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers import dda_step as S  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 DDA_KEYS = {
     "oci_iterations_mean", "oci_iterations_max", "dt_cuts", "penalty", "k01", "dt", "dt_ratio",

@@ -21,11 +21,11 @@ import rockdem  # noqa: E402
 from rockdem import runner  # noqa: E402
 from rockdem.io.checkpoint import CHECKPOINT_FILE, read_checkpoint  # noqa: E402
 from rockdem.io.results import read_history_csv  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers import dda_blocks as B  # noqa: E402
 from rockdem.solvers import dda_step as S  # noqa: E402
 from rockdem.solvers import make_solver  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 E = 5e9  # the Young's modulus of dda_common's material (Pa)
 
@@ -113,7 +113,7 @@ def test_runner_resume_of_a_dda_run_gives_the_same_files(tmp_path, monkeypatch):
     ref = tmp_path / "ref"
     with pytest.warns(UserWarning):
         runner.run(sc, out=ref)
-    sc.output.checkpoint = rockdem.scene.Checkpoints(every_steps=10)
+    sc.output.checkpoint = rockdem.scene.scene.Checkpoints(every_steps=10)
     import rockdem.io.checkpoint as ck
 
     original, count = ck.write_checkpoint, {"n": 0}

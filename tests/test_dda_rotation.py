@@ -14,8 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 
 from dda_common import block, rect, scene  # noqa: E402
 
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 OMEGA = 2 * math.pi  # one revolution per second
 

@@ -1,7 +1,7 @@
-"""Water pressure in DDA (rockdem.solvers.dda_interactions): loads, equilibrium, motion, ledger.
+"""Water pressure in DDA (rockdem.solvers.dda.interactions): loads, equilibrium, motion, ledger.
 
 Checks: the generalised water load of a block equals the exact resultant and moment of
-rockdem.physics.water and, in its strain columns, a fine quadrature of ∫ t X dl; Hoek & Bray's
+rockdem.interactions.water and, in its strain columns, a fine quadrature of ∫ t X dl; Hoek & Bray's
 wet V2 block held by cohesion presses on the plane with N' = W cosψ − U − V sinψ; with c = 0,
 φ = 20° it slides at the limit-equilibrium acceleration; a submerged light block rises at the
 Archimedes acceleration; the ledger closes with the water work; strength reduction by DDA gives
@@ -24,10 +24,10 @@ import slope_stability as S  # noqa: E402
 import rockdem  # noqa: E402
 from rockdem.analysis.planar import water_forces  # noqa: E402
 from rockdem.fos import factor_of_safety  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
-from rockdem.physics.water import polygon_water  # noqa: E402
+from rockdem.interactions.water import polygon_water  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers import dda_interactions as W  # noqa: E402
-from rockdem.solvers.dda import DdaSolver  # noqa: E402
+from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 GW = 9810.0
 G = 9.81

@@ -12,10 +12,10 @@ import pytest
 from helpers import block, coulomb, rect, scene
 
 import rockdem
-from rockdem.contact.layout import CG_GAP, CG_LEN, CG_NX, CG_NY, CI_PAIR, CI_VERTEX
-from rockdem.model import build_model
-from rockdem.solvers import dem_kernels as K
-from rockdem.solvers.dem import DemSolver
+from rockdem.core.layout import CG_GAP, CG_LEN, CG_NX, CG_NY, CI_PAIR, CI_VERTEX
+from rockdem.model.model import build_model
+from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem.driver import DemSolver
 
 
 def _pile():

@@ -10,9 +10,9 @@ from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.contact.buffers import ContactBuffer
-from rockdem.model import build_model
-from rockdem.solvers import dem_kernels as K
-from rockdem.solvers.dem import DemSolver
+from rockdem.model.model import build_model
+from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem.driver import DemSolver
 
 G = 9.81
 

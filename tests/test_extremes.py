@@ -28,7 +28,7 @@ import pytest
 from helpers import block, coulomb, rect, scene
 
 import rockdem
-from rockdem.errors import RockdemError
+from rockdem.core.errors import RockdemError
 
 G = 9.81
 RHO = 2500.0

@@ -23,7 +23,7 @@ from dda_common import scene as dda_scene  # noqa: E402
 
 import rockdem  # noqa: E402
 from rockdem.cli import main  # noqa: E402
-from rockdem.errors import RockdemError  # noqa: E402
+from rockdem.core.errors import RockdemError  # noqa: E402
 from rockdem.fos import (  # noqa: E402
     FosError,
     FosSettings,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.geometry import polygon as poly_mod
 from rockdem.geometry.cutting import JointLine, cut_domain, jointset_lines
 from rockdem.geometry.polygon import (

@@ -6,9 +6,9 @@ import numpy as np
 from helpers import coulomb, rect
 
 import rockdem
-from rockdem.contact.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
-from rockdem.model import build_model
-from rockdem.solvers.dem import DemSolver
+from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
+from rockdem.model.model import build_model
+from rockdem.solvers.dem.driver import DemSolver
 
 
 def _scene():
@@ -96,7 +96,7 @@ def test_thin_slab_on_a_joint_is_not_refused_and_gets_the_sets_law():
     one, the slab's corner–corner contacts silently got the default law. Every contact between
     the two blocks must carry the set's joint, and the corner–corner ones must exist (the
     configuration is the one the fix is about)."""
-    from rockdem.contact.layout import CI_KIND, KIND_CORNER
+    from rockdem.core.layout import CI_KIND, KIND_CORNER
 
     for with_default in (False, True):
         model = build_model(_thin_top_scene(with_default))

@@ -18,7 +18,7 @@ from helpers import coulomb
 
 import rockdem
 from rockdem.geometry.cutting import JointLine, cut_domain, jointset_lines, jointset_traces
-from rockdem.model import build_model
+from rockdem.model.model import build_model
 
 SQUARE = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]
 
@@ -180,7 +180,7 @@ def test_two_random_nonpersistent_sets_give_valid_blocks_tiling_the_domain(seed)
 
 
 def test_jointset_key_errors():
-    from rockdem.errors import SceneError
+    from rockdem.core.errors import SceneError
 
     with pytest.raises(SceneError, match="needs 'trace_length'"):
         rockdem.JointSet(joint="j1", angle=0.0, spacing=1.0, gap=1.0)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import rockdem.lab as lab
-from rockdem.contact.layout import N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import N_CFLAG, N_CHIST
 from rockdem.laws import dispatch, get_law
 
 C = dict(kn=1e10, ks=5e9, friction=30.0)
@@ -19,7 +19,7 @@ TAN30 = math.tan(math.radians(30.0))
 
 def test_driver_calls_the_dispatch_the_dem_kernel_calls():
     import rockdem.lab.driver as driver
-    import rockdem.solvers.dem_kernels as kernels
+    import rockdem.solvers.dem.kernels as kernels
 
     assert driver.update_traction is dispatch.update_traction is kernels.update_traction
     # One lab step equals one direct call at the same overlap and increment.

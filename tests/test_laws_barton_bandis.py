@@ -11,8 +11,8 @@ from helpers import block, rect
 
 import rockdem
 import rockdem.lab as lab
-from rockdem.contact.layout import CH_LAW, N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import CH_LAW, N_CFLAG, N_CHIST
 from rockdem.laws import get_law
 from rockdem.laws.barton_bandis import (
     DELTA_P,
@@ -26,7 +26,7 @@ from rockdem.laws.barton_bandis import (
     peak_strength,
     scale_corrected,
 )
-from rockdem.model import build_model, critical_time_step
+from rockdem.model.model import build_model, critical_time_step
 
 #: PHYSICS.md §5: JRC0 = 10, JCS0 = 100 MPa, φr = 28°, L0 = 0.1 m, Ln = 1 m.
 WORKED = dict(jrc=10.0, jcs=100e6, residual_friction=28.0, sample_length=0.1, block_length=1.0)
@@ -410,7 +410,7 @@ def test_dda_overlap_indicators_include_joint_law_contacts():
     the smaller block's size, and at most twice it (a load applied to a hardening joint from
     rest overshoots its static closure by less than a linear spring's factor 2). It was 0: law
     contacts were left out. Measured: 1.24e-4 against 1.06e-4 now."""
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
 
     scene = lab.dem_scene(

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import rockdem.lab as lab
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.laws import get_law
 from rockdem.laws.bilinear_coulomb import envelope
 

@@ -11,11 +11,11 @@ import pytest
 
 import rockdem
 import rockdem.lab as lab
-from rockdem.contact.layout import N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import N_CFLAG, N_CHIST
 from rockdem.laws import LAWS, JointLaw, Param, get_law
 from rockdem.laws.dispatch import elastic_energy_density, tangent_stiffness, update_traction
-from rockdem.model import build_model
+from rockdem.model.model import build_model
 
 #: One parameter set per law (SI), all with kn, ks of order 1e10 Pa/m.
 PARAMS = {
@@ -84,7 +84,7 @@ contacts = false
 """
     scene = rockdem.scene_from_dict(tomllib.loads(text), "t.toml")
     assert scene.joints[0].law == name
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.solvers.dem.driver import DemSolver
 
     solver = DemSolver(build_model(scene))
     assert solver.advance(0.05) == 0

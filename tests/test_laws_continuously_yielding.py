@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import rockdem.lab as lab
-from rockdem.contact.layout import N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import N_CFLAG, N_CHIST
 from rockdem.laws import get_law
 from rockdem.laws.continuously_yielding import S_UP, cy_update
 

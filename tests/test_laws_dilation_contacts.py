@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rockdem.contact.layout import CH_LAW, N_CGEO, N_CHIST, N_CINT
 from rockdem.contact.narrowphase2d import detect_contacts_2d, detect_contacts_2d_kept
+from rockdem.core.layout import CH_LAW, N_CGEO, N_CHIST, N_CINT
 from rockdem.laws import get_law
 
 GAP = 5e-4  # m, the walls' separation

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import rockdem.lab as lab
-from rockdem.contact.layout import N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import N_CFLAG, N_CHIST
 from rockdem.laws import get_law
 from rockdem.laws.rate_state import S_THETA, S_V, friction, rate_state_update
 
@@ -248,7 +248,7 @@ def test_dda_refuses_rate_state_naming_the_law_the_solver_and_the_reason():
     """DDA cannot use the rate-and-state law (its implicit, dissipative step would suppress
     the stick-slip instability the law exists for): refused at build time with the joint, the
     law, the solver and the reason; the same scene with DEM builds."""
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
 
     prm = dict(kn=1e10, ks=1e10, mu0=0.6, a=0.01, b=0.015, dc=1e-5)
     with pytest.raises(SceneError, match="'rate-state' cannot be used by the 'dda' solver") as e:

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.geometry.mesh import mesh_region, shared_faces
 
 RECT = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]

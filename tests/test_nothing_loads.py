@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 import rockdem
-from rockdem.accuracy import assess
+from rockdem.solvers.accuracy import assess
 
 
 def _scene(method, gravity=None, velocity=None, overlap=0.0):

@@ -19,13 +19,13 @@ from helpers import block, rect, scene
 from test_reliability import _compare_runs, _stack
 
 import rockdem
-from rockdem import runner
 from rockdem.cli import EXIT_INTERRUPTED, main
-from rockdem.errors import OutputError, OutputWarning, RunInterrupted, SceneError
+from rockdem.core.errors import OutputError, OutputWarning, RunInterrupted, SceneError
 from rockdem.io import outdir as outdir_mod
 from rockdem.io.checkpoint import CHECKPOINT_FILE, HISTORY_PARTIAL, HistoryAppender, read_checkpoint
 from rockdem.io.outdir import LOCK_FILE, MANIFEST_FILE, estimate_output_bytes
 from rockdem.io.vtk import PvdSeries, write_pvd
+from rockdem.runner import runner
 
 SCENE = """
 [scene]
@@ -76,7 +76,7 @@ def _visible(folder: Path) -> list[str]:
 
 def _checkpointed(duration=0.1, every=40):
     sc = _stack(duration=duration, interval=0.01)
-    sc.output.checkpoint = rockdem.scene.Checkpoints(every_steps=every)
+    sc.output.checkpoint = rockdem.scene.scene.Checkpoints(every_steps=every)
     return sc
 
 
@@ -268,8 +268,8 @@ def test_fifo_and_device_records_and_scenes_are_refused_at_once(tmp_path, monkey
         rockdem.load_scene(_record_scene(scenes, "/dev/zero"), allow_outside_files=True)
     assert time.perf_counter() - t0 < 5.0  # no hang
     # Size caps (scene files and records).
-    import rockdem.io.scene_toml as st
-    import rockdem.physics.records as rec
+    import rockdem.interactions.records as rec
+    import rockdem.scene.toml as st
 
     (scenes / "big.csv").write_text("0,0\n" * 400)
     monkeypatch.setattr(rec, "MAX_RECORD_BYTES", 1000)
@@ -297,7 +297,7 @@ def test_output_size_is_estimated_and_refused_above_the_limit(tmp_path):
     assert est["history"] > 500e9 and est["total"] > 25 * rockdem.Output().max_output_gb * 1e9
     out = tmp_path / "r"
     r = runner.run(_stack(duration=0.1, interval=0.001), out=out)
-    b = rockdem.model.build_model(_stack()).blocks
+    b = rockdem.model.model.build_model(_stack()).blocks
     est = estimate_output_bytes(
         n_blocks=b.n_blocks,
         n_outline=len(b.outline_vertices),

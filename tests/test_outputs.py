@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from rockdem.errors import RockdemError
+from rockdem.core.errors import RockdemError
 from rockdem.io import progress as progress_mod
 from rockdem.io.atomic import (
     atomic_open,

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 import rockdem
-from rockdem.errors import SceneError
-from rockdem.model import build_model
-from rockdem.scene import Bond, Load, Mesh
-from rockdem.solvers import rbsm_kernels as RK
-from rockdem.solvers.rbsm import COLLAPSE, RbsmSolver, failure_index, first_crossing
-from rockdem.solvers.rbsm_bonds import kawai_moduli
+from rockdem.core.errors import SceneError
+from rockdem.interactions.bonds import kawai_moduli
+from rockdem.model.model import build_model
+from rockdem.scene.scene import Bond, Load, Mesh
+from rockdem.solvers.rbsm import kernels as RK
+from rockdem.solvers.rbsm.driver import COLLAPSE, RbsmSolver, failure_index, first_crossing
 
 VALIDATION_DIR = Path(__file__).resolve().parents[1] / "validation"
 sys.path.insert(0, str(VALIDATION_DIR))
@@ -61,7 +61,7 @@ def test_poisson_half_in_plane_strain_is_refused_by_the_scene():
     with pytest.raises(SceneError, match="poisson"):
         rockdem.Material(name="clay", density=2000.0, young=1e8, poisson=0.5)
     # A bond re-checks the plane-strain limit of the materials it joins, by name.
-    from rockdem.scene import _validate_rbsm_tables
+    from rockdem.scene.scene import _validate_rbsm_tables
 
     scene = C.uniaxial_scene("quad", 0.5, nu=0.0, plane="strain")
     scene.materials[0].poisson = 0.5  # bypassing Material's own check

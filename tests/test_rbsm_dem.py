@@ -16,15 +16,15 @@ import numpy as np
 import pytest
 
 import rockdem
-from rockdem.accuracy import assess
-from rockdem.errors import SceneError
-from rockdem.model import build_model
-from rockdem.scene import Bond, Mesh
-from rockdem.solvers import rbsm_kernels as RK
-from rockdem.solvers.dem import DemSolver
-from rockdem.solvers.dem_kernels import EQUILIBRIUM
-from rockdem.solvers.rbsm import RbsmSolver
-from rockdem.solvers.rbsm_dem import DemBonds
+from rockdem.core.errors import SceneError
+from rockdem.model.model import build_model
+from rockdem.scene.scene import Bond, Mesh
+from rockdem.solvers.accuracy import assess
+from rockdem.solvers.dem.driver import DemSolver
+from rockdem.solvers.dem.kernels import EQUILIBRIUM
+from rockdem.solvers.rbsm import kernels as RK
+from rockdem.solvers.rbsm.cells import DemBonds
+from rockdem.solvers.rbsm.driver import RbsmSolver
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "validation"))
@@ -324,7 +324,7 @@ def test_stiffness_contrast_1e6_in_the_explicit_solver():
 
 @pytest.mark.parametrize("method", ["rbsm", "dem"])
 def test_poisson_half_in_plane_strain_is_refused_for_every_bonded_solver(method):
-    from rockdem.scene import _validate_rbsm_tables
+    from rockdem.scene.scene import _validate_rbsm_tables
 
     scene = C.uniaxial_scene("quad", 0.5, nu=0.0, plane="strain")
     scene.solver = rockdem.Solver(method=method, duration=1.0)
@@ -340,15 +340,15 @@ def test_resume_of_a_bonded_run_gives_the_same_files(tmp_path, monkeypatch):
     import json
 
     import rockdem.io.checkpoint as ck
-    from rockdem import runner
-    from rockdem.runner import EXECUTION_FIELDS
+    from rockdem.runner import runner
+    from rockdem.runner.runner import EXECUTION_FIELDS
 
     scene = rockdem.load_scene(CASE)
     scene.solver.duration = 0.02
     scene.output.interval = 0.005
     scene.output.figure = False
     runner.run(scene, out=tmp_path / "ref")
-    scene.output.checkpoint = rockdem.scene.Checkpoints(every_steps=200)
+    scene.output.checkpoint = rockdem.scene.scene.Checkpoints(every_steps=200)
     original = ck.write_checkpoint
     count = {"n": 0}
 
@@ -384,7 +384,7 @@ def test_resume_of_a_bonded_run_gives_the_same_files(tmp_path, monkeypatch):
 def test_a_non_finite_bond_stress_is_named():
     """A non-finite bond stress stops the step (UNSTABLE_NAN) and the message names the bond's
     two blocks, not a joint law."""
-    from rockdem.solvers import dem_kernels as K
+    from rockdem.solvers.dem import kernels as K
 
     model = build_model(rockdem.load_scene(CASE))
     s = DemSolver(model)

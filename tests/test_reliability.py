@@ -22,10 +22,9 @@ import pytest
 from helpers import block, coulomb, rect, scene
 
 import rockdem
-from rockdem import runner
 from rockdem.cli import main
-from rockdem.contact.layout import CG_GAP
-from rockdem.errors import RockdemError, SceneError
+from rockdem.core.errors import RockdemError, SceneError
+from rockdem.core.layout import CG_GAP
 from rockdem.io.checkpoint import (
     CHECKPOINT_FILE,
     HISTORY_PARTIAL,
@@ -34,10 +33,11 @@ from rockdem.io.checkpoint import (
     scene_fingerprint,
 )
 from rockdem.io.results import read_history_csv, write_history_csv
-from rockdem.model import build_model
-from rockdem.runner import EXECUTION_FIELDS
-from rockdem.solvers import dem_kernels as K
+from rockdem.model.model import build_model
+from rockdem.runner import runner
+from rockdem.runner.runner import EXECUTION_FIELDS
 from rockdem.solvers import make_solver
+from rockdem.solvers.dem import kernels as K
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -81,7 +81,7 @@ def _stack(**kw):
 
 
 def _with_output_folder_checkpoints(sc, every_steps):
-    sc.output.checkpoint = rockdem.scene.Checkpoints(every_steps=every_steps)
+    sc.output.checkpoint = rockdem.scene.scene.Checkpoints(every_steps=every_steps)
     return sc
 
 
@@ -142,7 +142,7 @@ def test_resume_after_pause_checkpoints_gives_the_same_files(tmp_path, monkeypat
     runner.run(sc, out=ref)
     # Stop a copy of the run after its 5th checkpoint by raising from the checkpoint writer.
     cut = tmp_path / "cut"
-    sc.output.checkpoint = rockdem.scene.Checkpoints(every_steps=40)
+    sc.output.checkpoint = rockdem.scene.scene.Checkpoints(every_steps=40)
     import rockdem.io.checkpoint as ck
 
     count = {"n": 0}

@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 
 import rockdem
-from rockdem.model import build_model
-from rockdem.solvers import dda_contacts as C
-from rockdem.solvers import dda_step as S
-from rockdem.solvers.dda import DdaSolver
+from rockdem.model.model import build_model
+from rockdem.solvers.dda import contacts as C
+from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda.driver import DdaSolver
 
 G = 9.81
 DURATION = 0.3

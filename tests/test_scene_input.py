@@ -2,7 +2,7 @@
 
 Each case starts from a valid minimal scene text (:data:`VALID`, or :data:`DOMAIN` for the
 domain-cutting tables) and applies textual edits, so a case reads like the mistake a user makes.
-The rule under test: bad input raises :class:`rockdem.errors.SceneError` (never a KeyError,
+The rule under test: bad input raises :class:`rockdem.core.errors.SceneError` (never a KeyError,
 TypeError, numpy/shapely/numba error, and never a silent default), the message is one line that
 contains the file name and the fragments listed with the case (table/block/joint name, key,
 offending value, what was expected), and the CLI prints one ``error:`` line and exits 2.
@@ -25,8 +25,8 @@ from hypothesis import strategies as st
 
 import rockdem
 from rockdem.cli import main
-from rockdem.errors import SceneError
-from rockdem.model import build_model
+from rockdem.core.errors import SceneError
+from rockdem.model.model import build_model
 
 VALID = """\
 # A block resting on a fixed base (short run, no figure).
@@ -733,7 +733,7 @@ RUN_CASES.append(
     )
 )
 
-# Errors raised while building the model (rockdem/model.py), prefixed with the file name.
+# Errors raised while building the model (rockdem/model/model.py), prefixed with the file name.
 MODEL_CASES = [
     pytest.param(
         "fixed-blocks-unknown",
@@ -1056,7 +1056,7 @@ def test_scene_edited_after_loading_is_checked_again():
 def test_api_arguments_of_the_wrong_type():
     """Issue 21.10: rockdem.load_scene(None), run(out=5) and factor_of_safety(joints="rough")
     gave a TypeError traceback / took "rough" as joints 'r', 'o', ...."""
-    from rockdem.errors import RockdemError
+    from rockdem.core.errors import RockdemError
     from rockdem.fos import FosError, _reducible
 
     for bad in (None, 5, ""):
@@ -1116,7 +1116,7 @@ def test_non_finite_state_never_reaches_the_outputs(tmp_path, capsys, monkeypatc
     """Issue 21.6: the last guard before writing. A solver state that turns non-finite without
     the solver noticing is not written (history.csv, VTK, figure): the run ends unstable at the
     last good state, the CLI says so in one line and exits 3."""
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.solvers.dem.driver import DemSolver
 
     advance = DemSolver.advance
 

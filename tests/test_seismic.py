@@ -16,9 +16,9 @@ from helpers import block, coulomb
 
 import rockdem
 from rockdem.analysis.newmark import newmark_pulse
-from rockdem.errors import SceneError
-from rockdem.io.scene_toml import load_scene
-from rockdem.model import build_model
+from rockdem.core.errors import SceneError
+from rockdem.model.model import build_model
+from rockdem.scene.toml import load_scene
 
 G = 9.81
 

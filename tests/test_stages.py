@@ -1,4 +1,4 @@
-"""Staged analysis ([[stage]], rockdem.stages): the state carried from stage to stage, each
+"""Staged analysis ([[stage]], rockdem.runner.stages): the state carried from stage to stage, each
 stage's changes against analytic values, outputs and restart (SIGKILL inside stage 2), strict
 input, and the strength reduction of the final stage's state."""
 
@@ -20,13 +20,13 @@ import pytest
 
 import rockdem
 from rockdem.cli import main
-from rockdem.contact.layout import CG_LEN, CI_BLOCK_A, CI_BLOCK_B
-from rockdem.errors import RockdemError, SceneError
+from rockdem.core.errors import RockdemError, SceneError
+from rockdem.core.layout import CG_LEN, CI_BLOCK_A, CI_BLOCK_B
 from rockdem.io.checkpoint import CHECKPOINT_FILE, read_checkpoint, scene_fingerprint
 from rockdem.io.results import read_history_csv
-from rockdem.io.scene_toml import scene_from_dict
-from rockdem.runner import EXECUTION_FIELDS
-from rockdem.stages import STAGED_EXECUTION_FIELDS
+from rockdem.runner.runner import EXECUTION_FIELDS
+from rockdem.runner.stages import STAGED_EXECUTION_FIELDS
+from rockdem.scene.toml import scene_from_dict
 
 CASES = Path(__file__).parent.parent / "cases"
 G = 9.81
@@ -451,7 +451,7 @@ def test_python_api_interrupt_and_resume(tmp_path, monkeypatch):
     path = _quick_example(tmp_path, quake=0.05)
     sc = rockdem.load_scene(path)
     ref = rockdem.run(sc, out=tmp_path / "ref")
-    assert isinstance(ref, rockdem.stages.StagedResult) and len(ref.stages) == 3
+    assert isinstance(ref, rockdem.runner.stages.StagedResult) and len(ref.stages) == 3
     original = ck.write_checkpoint
     seen = {"n": 0}
 

@@ -1,4 +1,4 @@
-"""Water pressure below a phreatic surface (rockdem.physics.water): closed forms and ledger.
+"""Water pressure below a phreatic surface (rockdem.interactions.water): closed forms and ledger.
 
 Checks: Hoek & Bray's planar block (VALIDATION.md V2) gets U = ½ γw zw A on the sliding plane
 and V = ½ γw zw² in the crack, at their centres of pressure, from the compiled step kernel; a
@@ -17,10 +17,10 @@ from helpers import block, coulomb, scene
 
 import rockdem
 from rockdem.analysis.planar import plane_geometry, water_forces
-from rockdem.model import build_model
-from rockdem.physics import loads as L
-from rockdem.physics.water import polygon_water
-from rockdem.solvers.dem import DemSolver
+from rockdem.interactions import loads as L
+from rockdem.interactions.water import polygon_water
+from rockdem.model.model import build_model
+from rockdem.solvers.dem.driver import DemSolver
 
 GW = 9810.0
 GAMMA_ROCK = 25.5e3
@@ -201,8 +201,8 @@ def test_v2_block_with_full_crack_slides_at_the_limit_equilibrium_acceleration()
 
 
 def test_water_scene_keys_are_strict_and_documented_errors():
-    from rockdem.errors import SceneError
-    from rockdem.io.scene_toml import scene_from_dict
+    from rockdem.core.errors import SceneError
+    from rockdem.scene.toml import scene_from_dict
 
     base = {
         "scene": {"gravity": [0.0, -9.81]},
@@ -249,7 +249,7 @@ def test_v2_toml_example_applies_hoek_bray_u_v_and_t(name, slide):
     normal, i.e. the loads of Hoek & Bray's formula, exactly."""
     from pathlib import Path
 
-    from rockdem.io.scene_toml import load_scene
+    from rockdem.scene.toml import load_scene
 
     s = load_scene(Path(__file__).parent / "data" / name)
     solver = DemSolver(build_model(s))
@@ -283,7 +283,7 @@ def test_contacts_carry_the_effective_normal_force_at_equilibrium():
         unbalanced_ratio=1e-6,
     )
     solver = DemSolver(build_model(s))
-    from rockdem.solvers import dem_kernels as K
+    from rockdem.solvers.dem import kernels as K
 
     assert solver.advance(5.0) == K.EQUILIBRIUM
     c = solver.contacts()

@@ -33,8 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import Check, print_table  # noqa: E402
 from rbsm_common import brazilian_scene  # noqa: E402
 
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 FT = 5e6
 D = 1.0

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 import rockdem
-from rockdem.scene import Bond, Load, Mesh
+from rockdem.scene.scene import Bond, Load, Mesh
 
 ROCK = "rock"
 STEEL = "steel"  # no 'young': rigid platens and clamps
@@ -80,7 +80,7 @@ def site_strain(model, u, select):
 def network_moduli(E, nu, plane="stress"):
     """Isotropic random-network prediction (uniform strain, exact for Voronoi with ks/kn = α):
     E_net = 2 E_n (1 + α)/(3 + α), ν_net = (1 − α)/(3 + α), from Kawai's E_n, E_s."""
-    from rockdem.solvers.rbsm_bonds import kawai_moduli
+    from rockdem.interactions.bonds import kawai_moduli
 
     en, es = kawai_moduli(E, nu, plane)
     a = es / en
@@ -253,6 +253,6 @@ def bar_scene(n_cells, *, E=1e9, rho=2500.0, h=1.0):
 
 
 def bar_model(n_cells, **kw):
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
 
     return build_model(bar_scene(n_cells, **kw))

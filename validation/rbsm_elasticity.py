@@ -44,8 +44,8 @@ from rbsm_common import (  # noqa: E402
 )
 
 import rockdem  # noqa: E402
-from rockdem.model import build_model  # noqa: E402
-from rockdem.solvers.rbsm import RbsmSolver  # noqa: E402
+from rockdem.model.model import build_model  # noqa: E402
+from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 
 def uniaxial(cells, nu, size=0.1, seed=1, E=1e9, W=1.0, H=2.0):
@@ -141,7 +141,7 @@ def bar_wave(n_wave=10, n_cells=100, E=1e9, rho=2500.0, courant=0.1):
     """Standing wave in a fixed–fixed chain of square cells through rbsm_kernels.bond_forces."""
     from rbsm_common import bar_model
 
-    from rockdem.solvers import rbsm_kernels as RK
+    from rockdem.solvers.rbsm import kernels as RK
 
     model = bar_model(n_cells, E=E, rho=rho)
     b = model.blocks
@@ -189,8 +189,8 @@ def bar_wave_dem(n_wave=10, n_cells=100, E=1e9, rho=2500.0, courant=0.1, residua
     relative energy residual over the run."""
     from rbsm_common import bar_scene
 
-    from rockdem.model import build_model
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.model.model import build_model
+    from rockdem.solvers.dem.driver import DemSolver
 
     h = 1.0
     c = math.sqrt(E / rho)

@@ -16,7 +16,7 @@ H = 40 tan θ, whose top dips θ, and a 2 m × 1 m block whose lower face lies o
 2 m to 4 m below the crest, computed in full precision (the published 4-decimal coordinates
 leave the up-slope corner 2.6e-5 m above the slope). ρ = 2500 kg/m³, g = (0, −9.81) m/s²,
 Coulomb joint kn = ks = 1e10 Pa/m, no damping key (zero damping), default time step and default
-start (the placed block is settled to equilibrium first: rockdem/solvers/dem_start.py; the
+start (the placed block is settled to equilibrium first: rockdem/solvers/dem/start.py; the
 diagnostics marked "as placed" start from zero contact force).
 
 Expected: a = g (sin θ − cos θ tan φ) (φ < θ, else no motion), d(t) = ½ a t² along the slope,
@@ -337,7 +337,7 @@ def v1_rows(quick: bool = False) -> list[Check]:
             "30/35 stick, zero damping",
             window,
             limit,
-            note="default start (equilibrium of the placed block, rockdem/solvers/dem_start.py): "
+            note="default start (equilibrium of the placed block, rockdem/solvers/dem/start.py): "
             "no normal vibration to ratchet on (started as placed it creeps, see diagnostics)",
         )
     )

@@ -182,7 +182,7 @@ def topple_scene(method: str, t_end: float, **over):
     from dataclasses import replace
 
     from rockdem.geometry.polygon import erode_convex_polygon
-    from rockdem.model import build_model
+    from rockdem.model.model import build_model
 
     blocks, _ = topple_blocks()
     scene = dc.scene(

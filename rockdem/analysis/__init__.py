@@ -12,8 +12,8 @@ These closed-form and semi-analytical solutions are what the block solvers are v
   and a CSV reader for acceleration records.
 
 Units are SI, per metre of slope in 2D (N/m, Pa, m, s); angles are in degrees at the API. Bad
-arguments raise :class:`AnalysisError` (a :class:`~rockdem.errors.RockdemError` and a
-:class:`ValueError`); a bad record file raises :class:`~rockdem.errors.SceneError`.
+arguments raise :class:`AnalysisError` (a :class:`~rockdem.core.errors.RockdemError` and a
+:class:`ValueError`); a bad record file raises :class:`~rockdem.core.errors.SceneError`.
 """
 
 from rockdem.analysis._checks import AnalysisError, G

@@ -1,6 +1,6 @@
 """Argument checks shared by the limit-equilibrium modules.
 
-Every refusal is an :class:`AnalysisError`, a :class:`~rockdem.errors.RockdemError` (the CLI
+Every refusal is an :class:`AnalysisError`, a :class:`~rockdem.core.errors.RockdemError` (the CLI
 prints it after ``error:``) that is also a :class:`ValueError` (ordinary Python handling works).
 Messages name the function, the argument, the value found and what was expected.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from rockdem.errors import RockdemError
+from rockdem.core.errors import RockdemError
 
 #: Standard gravity used by the references (VALIDATION.md), m/s².
 G = 9.81

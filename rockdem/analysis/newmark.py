@@ -48,7 +48,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from rockdem.analysis._checks import AnalysisError, G, angle, non_negative, positive
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockdem.contact.layout import N_CFLAG, N_CGEO, N_CHIST, N_CINT
+from rockdem.core.layout import N_CFLAG, N_CGEO, N_CHIST, N_CINT
 
 
 @dataclass
 class ContactBuffer:
-    """One set of contact arrays (see :mod:`rockdem.contact.layout`)."""
+    """One set of contact arrays (see :mod:`rockdem.core.layout`)."""
 
     cint: np.ndarray
     cgeo: np.ndarray

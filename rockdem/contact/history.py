@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from rockdem.contact.layout import CF_FAILED, CI_PAIR, CI_VERTEX
+from rockdem.core.layout import CF_FAILED, CI_PAIR, CI_VERTEX
 
 
 @njit(cache=True)

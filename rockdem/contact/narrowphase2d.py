@@ -35,7 +35,7 @@ import math
 
 from numba import njit
 
-from rockdem.contact.layout import (
+from rockdem.core.layout import (
     CG_GAP,
     CG_LEN,
     CG_NX,
@@ -380,7 +380,7 @@ def _detect(
         Joint of each material pair (the default joint where none is given; -1: no law).
     tolerance : float
         Contacts are kept while gap < tolerance (m).
-    cint, cgeo : contact arrays, out (see :mod:`rockdem.contact.layout`)
+    cint, cgeo : contact arrays, out (see :mod:`rockdem.core.layout`)
     n_old, cint_old, chist_old : int, (C, N_CINT) int64, (C, N_CHIST) float64
         The previous contacts (sorted by pair, corner; 0: none). When a joint of the scene may
         dilate (:func:`rockdem.laws.dispatch.may_dilate`), a previous contact is kept while its

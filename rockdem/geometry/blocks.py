@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockdem.errors import SceneError
+from rockdem.core.codes import DRIVEN, FIXED, FREE  # noqa: E402, F401  (block kinds)
+from rockdem.core.errors import SceneError
 from rockdem.geometry.polygon import (
     INTERNAL_EDGE,
     convex_pieces,
@@ -33,10 +34,6 @@ from rockdem.geometry.polygon import (
     perimeter_moments,
     polygon_mass_properties,
 )
-
-FREE = 0
-FIXED = 1
-DRIVEN = 2
 
 
 @dataclass(frozen=True)

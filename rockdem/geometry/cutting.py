@@ -17,7 +17,7 @@ the noded domain boundary and traces, dangles discarded, so every block is a sim
 (split into convex pieces later, like any block) and the result does not depend on the order of
 the traces.
 
-This module imports only numpy, shapely and :mod:`rockdem.errors` (via ``polygon``).
+This module imports only numpy, shapely and :mod:`rockdem.core.errors` (via ``polygon``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.geometry.polygon import (
     NO_JOINT,
     _bbox_diagonal,

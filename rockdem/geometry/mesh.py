@@ -15,7 +15,7 @@ blocks of the model (``[[mesh]]`` in a scene). Every cell keeps a **reference po
 
 Cells cut by the region boundary keep their site when it lies inside the cut cell, else they
 use the cut cell's centroid. The site is used for the bond stiffness only (``h1``, ``h2`` =
-distances of the two sites to the face line, see :mod:`rockdem.solvers.rbsm_bonds`); the rigid
+distances of the two sites to the face line, see :mod:`rockdem.interactions.bonds`); the rigid
 kinematics of a block stay centroid-based, which is exact: the displacement of a rigid body at a
 face point does not depend on which point of the body is used as reference.
 
@@ -42,7 +42,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.geometry.polygon import _bbox_diagonal, clean_polygon
 
 CELL_KINDS = ("voronoi", "quad", "triangle")
@@ -448,7 +448,7 @@ def mesh_geometries(meshes, existing_names: set) -> tuple[list, list, list, np.n
 
     Parameters
     ----------
-    meshes : list of rockdem.scene.Mesh
+    meshes : list of rockdem.scene.scene.Mesh
     existing_names : set of str
         Names already used by other blocks (a clash is an error).
 

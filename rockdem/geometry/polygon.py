@@ -9,7 +9,7 @@ Conventions used throughout :mod:`rockdem.geometry`:
   :data:`NO_JOINT` (domain boundary or user-drawn), :data:`INTERNAL_EDGE` (created by splitting a
   concave block into convex pieces; it never touches another block) or a joint id ``>= 0``.
 
-This module imports only numpy, shapely and :mod:`rockdem.errors`.
+This module imports only numpy, shapely and :mod:`rockdem.core.errors`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 NO_JOINT = -1
 """Tag of an edge that comes from no joint: domain boundary or a user-drawn block edge."""

@@ -17,7 +17,8 @@ A checkpoint is one uncompressed NumPy archive, ``<out>/checkpoint.npz``, replac
     ``solver.restore_state()``.
 
 Scene fingerprint. A checkpoint may only be continued by the scene it was written for. The
-fingerprint is the SHA-256 of a canonical JSON text of the validated :class:`~rockdem.scene.Scene`
+fingerprint is the SHA-256 of a canonical JSON text of the validated
+:class:`~rockdem.scene.scene.Scene`
 (every table and key, defaults filled in, floats written exactly, dictionaries sorted), together
 with the rockdem version. Hashing the content rather than the file bytes means that comments,
 formatting, key order, moving or renaming the file, or writing the same scene in Python do not
@@ -53,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from rockdem import __version__
-from rockdem.errors import RockdemError, SceneError
+from rockdem.core.errors import RockdemError, SceneError
 from rockdem.io.atomic import _fsync_dir, atomic_savez
 from rockdem.io.results import (
     _CHUNK_ROWS,
@@ -93,7 +94,7 @@ RUN_KEYS = (
 # Scene attributes left out of the fingerprint (see the module docstring).
 # ``Motion.record`` is the path of a record file, which depends on the working directory; the
 # record's samples (its ``acceleration`` table) are hashed instead. ``max_output_gb`` only
-# limits what may be written. ``stages`` is hashed by rockdem.stages itself, per stage (the
+# limits what may be written. ``stages`` is hashed by rockdem.runner.stages itself, per stage (the
 # stages up to that one), so a scene without stages keeps its fingerprint.
 _UNHASHED = {
     ("Scene", "source"),

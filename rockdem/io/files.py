@@ -12,7 +12,7 @@ import os
 import pathlib
 import stat
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 
 __all__ = ["MAX_RECORD_BYTES", "MAX_SCENE_BYTES", "read_input_file"]
 

@@ -39,10 +39,7 @@ import shutil
 import socket
 from collections.abc import Iterable, Iterator
 
-from rockdem.errors import OutputError, OutputWarning
-
-#: Largest predicted output of one run (GB = 1e9 bytes) unless ``[output] max_output_gb``.
-from rockdem.scene import DEFAULT_MAX_OUTPUT_GB
+from rockdem.core.errors import OutputError, OutputWarning
 
 __all__ = [
     "DEFAULT_MAX_OUTPUT_GB",
@@ -82,6 +79,9 @@ _FRAME_NAME = re.compile(
 # A temporary file of rockdem.io.atomic.temporary_path: ".<target name>.<8 random chars>.tmp"
 # (tempfile.mkstemp's alphabet). Only these are removed as leftovers, never "notes.tmp".
 _TMP_NAME = re.compile(r"\.(?P<target>.+)\.[a-z0-9_]{8}\.tmp")
+
+#: Largest predicted output of one run (GB = 1e9 bytes) unless ``[output] max_output_gb``.
+DEFAULT_MAX_OUTPUT_GB = 20.0
 
 
 def is_output_name(rel: str) -> bool:
@@ -179,7 +179,7 @@ class OutputFolder:
 
     # ------------------------------------------------------------------ errors
     def error(self, message: str) -> OutputError:
-        """An :class:`~rockdem.errors.OutputError` located at this folder."""
+        """An :class:`~rockdem.core.errors.OutputError` located at this folder."""
         loc = f"output folder {str(self.path)!r}"
         return OutputError(message, f"{self.where}: {loc}" if self.where else loc)
 
@@ -349,7 +349,7 @@ class OutputFolder:
 
     def open_manifest(self) -> None:
         """Append to the folder's manifest (a new one if it has none) without preparing the
-        folder: for a caller adding files to a folder it prepared earlier (rockdem.stages'
+        folder: for a caller adding files to a folder it prepared earlier (rockdem.runner.stages'
         top-level summary)."""
         try:
             self._open_manifest(fresh=self.owned is None)

@@ -22,7 +22,8 @@ _BAR_FORMAT_NO_TOTAL = "{desc}: t = {n:.4g} s [{elapsed}]"
 _MIN_COLUMNS = 20
 
 #: Wall seconds between two bar updates requested from inside a solver's chunk loop (see
-#: rockdem.runner: the solver pauses at a chunk boundary, the bar is updated, the run goes on).
+#: rockdem.runner.runner: the solver pauses at a chunk boundary, the bar is updated, the run goes
+#: on).
 UPDATE_EVERY_S = 0.5
 
 

@@ -129,8 +129,8 @@ def dem_direct_shear(law: str, params: dict, **kw) -> DemShearTest:
     of :mod:`rockdem.solvers` with the solver interface); sample the joint at each interval."""
     import time as wallclock
 
-    from rockdem.errors import SolverError
-    from rockdem.model import build_model
+    from rockdem.core.errors import SolverError
+    from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
 
     scene = dem_scene(law, params, **kw)

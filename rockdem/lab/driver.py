@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from rockdem.contact.layout import CH_SN, CH_TS, CH_US, N_CFLAG, N_CHIST
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import CH_SN, CH_TS, CH_US, N_CFLAG, N_CHIST
 from rockdem.laws import STATE_WIDTH, JointLaw, get_law
 from rockdem.laws.dispatch import (
     elastic_energy_density,

@@ -4,12 +4,12 @@ Laws: ``coulomb``, ``bilinear-coulomb``, ``barton-bandis`` (alias ``barton-cunda
 ``continuously-yielding``, ``rate-state``. ``get_law(name)`` returns the
 :class:`~rockdem.laws.base.JointLaw` description used by the scene reader (parameter schema)
 and by the solvers (``law_id`` for the compiled switch in :mod:`rockdem.laws.dispatch`;
-``provides`` for the capability check of :func:`rockdem.model.build_model`).
+``provides`` for the capability check of :func:`rockdem.model.model.build_model`).
 """
 
 from __future__ import annotations
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
 from rockdem.laws.barton_bandis import BARTON_BANDIS
 from rockdem.laws.base import PARAM_WIDTH, STATE_WIDTH, JointLaw, Param
 from rockdem.laws.bilinear_coulomb import BILINEAR_COULOMB

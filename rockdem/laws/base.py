@@ -15,13 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import STATE_WIDTH  # noqa: F401  (part of the law interface)
 
 #: Number of float64 columns of the packed parameter table (all laws share one width).
 PARAM_WIDTH = 16
-#: Number of float64 per-contact state variables available to a law (beyond the common
-#: normal stress, shear stress, shear displacement, state and failed flag).
-STATE_WIDTH = 4
 #: Physical range of every stiffness parameter (unit Pa/m; also bolt stiffness in N/m):
 #: measured joint stiffnesses lie between ~1e8 Pa/m (soft infilled joints) and ~1e12 Pa/m
 #: (fresh mated granite); the upper bound is the stiffest penalty spring one can mean, diamond's

@@ -56,8 +56,8 @@ import math
 import numpy as np
 from numba import njit
 
-from rockdem.contact.layout import CH_LAW
-from rockdem.errors import SceneError
+from rockdem.core.errors import SceneError
+from rockdem.core.layout import CH_LAW
 from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
 
 LAW_ID = 3

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rockdem.contact.layout import CH_LAW
+from rockdem.core.layout import CH_LAW
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
 
 LAW_ID = 0
@@ -117,7 +117,7 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
     prm : (PARAM_WIDTH,) float64
         Packed parameter row (see module constants).
     chist : (C, N_CHIST) float64
-        Contact history (see :mod:`rockdem.contact.layout`): σn (Pa, compression +), τ (Pa),
+        Contact history (see :mod:`rockdem.core.layout`): σn (Pa, compression +), τ (Pa),
         accumulated shear displacement us (m), then law state; column CH_LAW holds the
         accumulated dilation u_dil (m). Updated in place for row ``c``.
     cflag : (C, 2) int8

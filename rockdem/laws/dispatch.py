@@ -50,7 +50,7 @@ import math
 
 from numba import njit
 
-from rockdem.contact.layout import CH_LAW
+from rockdem.core.layout import CH_LAW
 from rockdem.laws.barton_bandis import LAW_ID as BARTON_BANDIS_ID
 from rockdem.laws.barton_bandis import (
     barton_bandis_aperture,

@@ -1,5 +1,6 @@
-"""Solvers. Each one is a class built from a :class:`~rockdem.model.Model` that implements the
-solver interface used by :mod:`rockdem.runner` (see docs/architecture.md, "Solver interface"):
+"""Solvers. Each one is a class built from a :class:`~rockdem.model.model.Model` that implements the
+solver interface used by :mod:`rockdem.runner.runner` (see docs/architecture.md, "Solver
+interface"):
 
 ``method`` (str), ``advance(t_target) -> status``, ``time``, ``steps``, ``dt``,
 ``pos`` (n_blocks, 3) [x, y, θ], ``pos0`` (n_blocks, 2), ``vmid`` (n_blocks, 3),
@@ -11,23 +12,23 @@ Solvers register here by ``[solver] method`` name.
 
 from __future__ import annotations
 
-from rockdem.errors import SolverError
+from rockdem.core.errors import SolverError
 
 
 def _dem():
-    from rockdem.solvers.dem import DemSolver
+    from rockdem.solvers.dem.driver import DemSolver
 
     return DemSolver
 
 
 def _rbsm():
-    from rockdem.solvers.rbsm import RbsmSolver
+    from rockdem.solvers.rbsm.driver import RbsmSolver
 
     return RbsmSolver
 
 
 def _dda():
-    from rockdem.solvers.dda import DdaSolver
+    from rockdem.solvers.dda.driver import DdaSolver
 
     return DdaSolver
 

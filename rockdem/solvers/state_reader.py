@@ -3,7 +3,7 @@
 Every solver's ``restore_state`` starts the same way: the state must come from the same solver,
 the same state layout version and a model of the same size, and each array must have the shape
 and dtype the solver expects. :class:`StateReader` does those checks once and raises
-:class:`~rockdem.errors.SolverError` naming the key, so that a corrupt or foreign checkpoint
+:class:`~rockdem.core.errors.SolverError` naming the key, so that a corrupt or foreign checkpoint
 gives one clear message instead of a broadcasting error inside numpy.
 """
 
@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from rockdem.errors import SolverError
+from rockdem.core.errors import SolverError
 
 
 class StateReader:
