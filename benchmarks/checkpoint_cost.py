@@ -49,7 +49,7 @@ from rockdem.io.checkpoint import (  # noqa: E402
 )
 from rockdem.model.model import build_model  # noqa: E402
 from rockdem.scene.scene import DEFAULT_CHECKPOINT_SECONDS  # noqa: E402
-from rockdem.solvers import dem_kernels as K  # noqa: E402
+from rockdem.solvers.dem import kernels as K  # noqa: E402
 from rockdem.solvers.dem.driver import DemSolver  # noqa: E402
 
 UNIT = 0.2  # m: brick height and half length; every coordinate is an integer multiple

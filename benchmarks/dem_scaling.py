@@ -54,7 +54,7 @@ from rockdem.contact.broadphase import find_pairs, piece_boxes  # noqa: E402
 from rockdem.contact.history import carry_history  # noqa: E402
 from rockdem.contact.narrowphase2d import detect_contacts_2d  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import dem_kernels as K  # noqa: E402
+from rockdem.solvers.dem import kernels as K  # noqa: E402
 from rockdem.solvers.dem.driver import DemSolver  # noqa: E402
 
 BRICK_L = 0.4  # m

@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from rbsm_common import uniaxial_scene  # noqa: E402
 
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import rbsm_kernels as RK  # noqa: E402
+from rockdem.solvers.rbsm import kernels as RK  # noqa: E402
 from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 

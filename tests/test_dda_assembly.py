@@ -15,10 +15,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from dda_common import block, incline_blocks, rect, scene, stack_blocks  # noqa: E402
 
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import dda_blocks as B  # noqa: E402
-from rockdem.solvers import dda_contacts as C  # noqa: E402
-from rockdem.solvers import dda_linalg as L  # noqa: E402
-from rockdem.solvers import dda_step as S  # noqa: E402
+from rockdem.solvers.dda import blocks as B  # noqa: E402
+from rockdem.solvers.dda import contacts as C  # noqa: E402
+from rockdem.solvers.dda import linalg as L  # noqa: E402
+from rockdem.solvers.dda import step as S  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 RNG = np.random.default_rng(7)

@@ -26,9 +26,9 @@ import rbsm_common as C  # noqa: E402
 import rockdem  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
 from rockdem.scene.scene import Bond, Mesh  # noqa: E402
-from rockdem.solvers import rbsm_kernels as RK  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 from rockdem.solvers.dda.setup import BONDED_CELL_STIFFENING  # noqa: E402
+from rockdem.solvers.rbsm import kernels as RK  # noqa: E402
 from rockdem.solvers.rbsm.driver import RbsmSolver  # noqa: E402
 
 JOINT = rockdem.Joint(name="j", law="coulomb", params={"kn": 1e9, "ks": 1e9, "friction": 30.0})

@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from dda_common import block, rect, scene  # noqa: E402
 
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import dda_blocks as B  # noqa: E402
+from rockdem.solvers.dda import blocks as B  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 E, NU = 5e9, 0.25

@@ -18,13 +18,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from dda_common import block, incline_blocks, rect, scene, stack_blocks  # noqa: E402
 
 import rockdem  # noqa: E402
-from rockdem import runner  # noqa: E402
 from rockdem.io.checkpoint import CHECKPOINT_FILE, read_checkpoint  # noqa: E402
 from rockdem.io.results import read_history_csv  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import dda_blocks as B  # noqa: E402
-from rockdem.solvers import dda_step as S  # noqa: E402
+from rockdem.runner import runner  # noqa: E402
 from rockdem.solvers import make_solver  # noqa: E402
+from rockdem.solvers.dda import blocks as B  # noqa: E402
+from rockdem.solvers.dda import step as S  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 E = 5e9  # the Young's modulus of dda_common's material (Pa)

@@ -26,7 +26,7 @@ from rockdem.analysis.planar import water_forces  # noqa: E402
 from rockdem.fos import factor_of_safety  # noqa: E402
 from rockdem.interactions.water import polygon_water  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers import dda_interactions as W  # noqa: E402
+from rockdem.solvers.dda import interactions as W  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 GW = 9810.0
