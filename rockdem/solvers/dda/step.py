@@ -41,7 +41,7 @@ from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 # and penalty-raise work so far) + a floor: a numerical blow-up (the implicit scheme itself only
 # dissipates), the state kept being that step's, the first past the limit; UNSTABLE_OCI is the
 # open-close iteration still changing contacts between open and closed after the last dt cut.
-from rockdem.core.codes import (  # noqa: E402
+from rockdem.core.codes import (  # noqa: F401  (re-exported: K.OK, K.PAUSED, ...)
     CONTACT_OVERFLOW,
     EQUILIBRIUM,
     NO_LAW,

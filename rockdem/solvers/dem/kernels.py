@@ -46,13 +46,18 @@ from rockdem.contact.face import face_forces
 from rockdem.contact.history import carry_history
 from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
 
-# Status codes returned by run_chunk (one definition for every solver: rockdem.core.codes).
-from rockdem.core.codes import (  # noqa: E402
+# Status codes and block kinds (defined once in rockdem.core.codes; re-exported here as part of
+# the kernel module's interface: the driver and the runner read K.OK, K.PAUSED, ...).
+from rockdem.core.codes import (  # noqa: F401  (re-exported: K.OK, K.PAUSED, ...)
     CONTACT_OVERFLOW,
+    DRIVEN,
     EQUILIBRIUM,
+    FIXED,
+    FREE,
     NO_LAW,
     OK,
     PAIR_OVERFLOW,
+    PAUSED,
     SCRATCH_OVERFLOW,
     UNSTABLE_ENERGY,
     UNSTABLE_NAN,
@@ -99,7 +104,6 @@ KE_FACTOR = 10.0
 #: Velocity scale of the kinetic-energy floor, in block sizes per step.
 KE_FLOOR_SPEED = 1e-9
 
-from rockdem.core.codes import FIXED, FREE  # noqa: E402  (block kinds)
 
 # Scalars of the simulation (float64 array `sim`).
 S_TIME, S_DT, S_DT_PREV = range(3)
