@@ -7,41 +7,38 @@ implicitly each step with penalty contacts and open–close iteration. Python ru
 of steps (:func:`rockdem.solvers.dda.step.run_chunk`), never per step or contact — except with
 ``linear_solver = "splu"``, where each iteration's system goes to scipy's SuperLU.
 
-Formulation: docs/design/DDA.md; modules: dda_blocks (block submatrices, exact-rotation
-update), dda_contacts (contact springs, friction, open–close states), dda_linalg (skyline
-Cholesky, block-Jacobi CG, COO), dda_step (the time loop), dda_setup (settings and arrays).
+Formulation: docs/design/DDA.md; modules of rockdem.solvers.dda: blocks (block submatrices,
+exact-rotation update), contacts (contact springs, friction, open–close states), linalg
+(skyline Cholesky, block-Jacobi CG, COO), step (the time loop), setup (settings and arrays),
+interactions (water, bolt and bond terms), report (messages, ledger, outputs; inherited).
+Driver code shared with DEM: rockdem.solvers.common.
 """
 
 from __future__ import annotations
 
 import math
 import time as wallclock
-import warnings
 from collections.abc import Mapping
 
 import numpy as np
 
-from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.buffers import ContactBuffer
-from rockdem.contact.narrowphase2d import detect_contacts_2d
-from rockdem.core.errors import SceneError, SolverError
-from rockdem.core.layout import (
-    CG_GAP,
-    CI_BLOCK_A,
-    CI_BLOCK_B,
-    CI_JOINT,
-    N_CFLAG,
-    N_CGEO,
-    N_CHIST,
-    N_CINT,
-)
-from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
+from rockdem.core.errors import SolverError
+from rockdem.geometry.blocks import DRIVEN, FIXED
 from rockdem.model.model import Model
+from rockdem.solvers.common import (
+    check_initial_contacts,
+    contact_rows_state,
+    detect_now,
+    piece_grid,
+    put_contact_rows,
+    read_contact_rows,
+)
 from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import contacts as C
-from rockdem.solvers.dda import interactions as W
 from rockdem.solvers.dda import setup as U
 from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda.report import DdaReport
 from rockdem.solvers.state_reader import StateReader
 
 _PAUSED = S.PAUSED
@@ -71,7 +68,7 @@ _FIXED_ARRAYS = (
 _WALL_CHUNK_S = 0.2
 
 
-class DdaSolver:
+class DdaSolver(DdaReport):
     """State and driver of one DDA run (see the module doc).
 
     Raises
@@ -122,15 +119,7 @@ class DdaSolver:
             self.bs, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world
         )
         self.pad = b.rounding + self.det_tol + 0.5 * c.margin
-        piece_radius = np.array(
-            [
-                np.max(np.hypot(*(b.core_vertices[s:e] - b.core_vertices[s:e].mean(0)).T))
-                for s, e in zip(b.vertex_offsets[:-1], b.vertex_offsets[1:], strict=True)
-            ]
-        )
-        side = 2.0 * (piece_radius + self.pad)
-        self.is_large = side > 8.0 * np.median(side)
-        cell = float(np.max(side[~self.is_large])) if np.any(~self.is_large) else 1.0
+        self.is_large, cell = piece_grid(b, self.pad)
         self.piece_free = self.settings["unknown"][b.piece_block]
         self.boxes = np.zeros((b.n_pieces, 4))
         self.scratch = np.zeros((4 * b.n_pieces + 1, 4), np.int64)
@@ -173,7 +162,9 @@ class DdaSolver:
         self.isim[S.I_REBUILD] = 1
         self.acc = np.zeros(S.N_ACC)
         self.cfg = U.config(model, self.settings, self.det_tol, cell)
-        self._init_interactions()
+        # Water, bolt and bond arrays (rockdem.solvers.dda.interactions); empty when undeclared.
+        for name, a in U.interaction_arrays(model, self.ublk, nu, self.cfg).items():
+            setattr(self, name, a)
         self.kinetic0 = self._kinetic()
         self.cfg[S.C_KINETIC0] = self.kinetic0
         self.compute_seconds = 0.0
@@ -181,64 +172,6 @@ class DdaSolver:
         self._check_initial_contacts()
 
     # ------------------------------------------------------------------ allocation
-    def _init_interactions(self) -> None:
-        """Water and bolt arrays (rockdem.solvers.dda.interactions); empty when undeclared."""
-        b = self.model.blocks
-        n1 = max(self.nu, 1)
-        water = self.model.water
-        self.w_on = (b.kind[self.ublk] == FREE).astype(np.int8)
-        self.wload = np.zeros((n1, 6))
-        if water is not None:
-            sf = np.asarray(water.surface, float)
-            self.w_xs = np.ascontiguousarray(sf[:, 0])
-            self.w_zs = np.ascontiguousarray(sf[:, 1])
-            self.cfg[S.C_WATER] = 1.0
-            self.cfg[S.C_GAMMA_W] = float(water.unit_weight)
-        else:
-            self.w_xs = np.zeros(1)
-            self.w_zs = np.zeros(1)
-        bolts = self.model.bolts
-        nbolt = 0 if bolts is None else len(bolts.names)
-        if nbolt:
-            self.bolt_blocks = np.ascontiguousarray(bolts.blocks, dtype=np.int64)
-            self.bolt_par = np.ascontiguousarray(bolts.par, dtype=np.float64)
-        else:
-            self.bolt_blocks = np.zeros((0, 2), np.int64)
-            self.bolt_par = np.zeros((0, 15))
-        self.bolt_state = np.zeros((nbolt, W.N_BOLT))
-        if nbolt:
-            self.bolt_state[:, W.BT_N] = self.bolt_par[:, 7]  # the pretension T0
-        self.bolt_elastic0 = bolts.initial_elastic() if nbolt else 0.0
-        # --- bonds: one spring row per Gauss point after the bolts' rows ----------------------
-        bonds = self.model.bonds
-        npt = 0 if bonds is None else bonds.n_points
-        if npt:
-            pa = bonds.point_arrays(b.centroid)
-            self.bd = {k: np.ascontiguousarray(v) for k, v in pa.items()}
-            keys = pa["a"] * b.n_blocks + pa["b"]
-            self.pair_key, self.pt_pair = np.unique(keys, return_inverse=True)
-            self.pt_pair = self.pt_pair.astype(np.int64)
-        else:
-            z2 = np.zeros((0, 2))
-            zi = np.zeros(0, np.int64)
-            self.bd = {
-                "a": zi, "b": zi.copy(), "ra": z2, "rb": z2.copy(), "normal": z2.copy(),
-                "w": np.zeros(0), "kn": np.zeros(0), "ks": np.zeros(0),
-                "strength": np.zeros((0, 5)),
-            }  # fmt: skip
-            self.pair_key = np.zeros(0, np.int64)
-            self.pt_pair = np.zeros(0, np.int64)
-        self.pair_count = np.zeros(len(self.pair_key), np.int64)
-        self.bond_state = np.zeros((npt, W.N_BOND))
-        self.bond_state[:, W.BD_TBREAK] = np.nan
-        self.bg = np.zeros((nbolt + npt, W.N_BG))
-        self.bu = np.full((nbolt + npt, 2), -1, np.int64)
-        self.sdrv = np.full((nbolt + npt, 2), -1, np.int64)
-        if npt:
-            for end, key in ((0, "a"), (1, "b")):
-                blk = self.bd[key]
-                self.sdrv[nbolt:, end] = np.where(b.kind[blk] == DRIVEN, blk, -1)
-
     def _alloc_contact_work(self, cap: int) -> None:
         self.cw = np.zeros((cap, C.N_CW))
         # Element rows: the contacts', then one per bolt joining two unknown blocks.
@@ -276,59 +209,11 @@ class DdaSolver:
     # ------------------------------------------------------------------ initial checks
     def _check_initial_contacts(self) -> None:
         """Overlaps and missing laws at t = 0, with the DEM tolerance and messages."""
-        b = self.model.blocks
-        tol = self.model.contact.tolerance
-        pad = b.rounding + tol + 0.5 * self.model.contact.margin
-        piece_boxes(self.core_world, b.vertex_offsets, pad, self.boxes)
-        while True:
-            n_pairs = find_pairs(
-                self.boxes, b.piece_block, self.piece_free, self.is_large, self.cfg[S.C_CELL],
-                self.pairs, self.scratch,
-            )  # fmt: skip
-            if n_pairs < 0:
-                self.scratch = np.zeros((-n_pairs + 16, 4), np.int64)
-            elif n_pairs > len(self.pairs):
-                self.pairs = np.zeros((int(1.5 * n_pairs) + 16, 2), np.int64)
-            else:
-                break
-        while True:
-            nc = detect_contacts_2d(
-                self.pairs, n_pairs, self.core_world, b.vertex_offsets, b.piece_block,
-                b.rounding, b.edge_joint, b.material, self.model.pair_joint, tol,
-                self.new.cint, self.new.cgeo,
-            )  # fmt: skip
-            if nc <= self.new.capacity:
-                break
-            self._grow_contacts(nc)
-        cint, cgeo = self.new.cint[:nc], self.new.cgeo[:nc]
-        src = U.where_of(self.model)
-        for k in range(nc):
-            ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
-            if cint[k, CI_JOINT] < 0:
-                ma = self.model.material_names[b.material[ia]]
-                mb = self.model.material_names[b.material[ib]]
-                raise SceneError(
-                    f"blocks '{b.names[ia]}' (material '{ma}') and '{b.names[ib]}' (material "
-                    f"'{mb}') touch but no joint law applies: add a [[joint]] with between = "
-                    f"['{ma}', '{mb}'] or a default [[joint]] without 'between'",
-                    f"{src}[[joint]]",
-                )
-        overlap = -cgeo[:, CG_GAP]
-        limit = self.model.contact.max_initial_overlap * np.minimum(
-            self.size[cint[:, CI_BLOCK_A]], self.size[cint[:, CI_BLOCK_B]]
-        )
-        bad = np.nonzero(overlap > limit)[0]
-        if len(bad):
-            k = bad[np.argmax(overlap[bad] / limit[bad])]
-            ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
-            from rockdem.geometry.overlap import initial_overlap_message
-
-            raise SceneError(
-                initial_overlap_message(
-                    b, ia, ib, overlap[k], self.model.contact.max_initial_overlap
-                ),
-                f"{src}[[block]] '{b.names[ia]}'",
-            )
+        c = self.model.contact
+        # DEM's tolerance, not the steps' wider det_tol: both methods refuse the same starts.
+        pad = self.model.blocks.rounding + c.tolerance + 0.5 * c.margin
+        nc = detect_now(self, pad, self.cfg[S.C_CELL], self._grow_contacts)
+        check_initial_contacts(self.model, self.size, self.new.cint[:nc], self.new.cgeo[:nc])
 
     def _grow_contacts(self, needed: int, keep: int | None = None) -> None:
         """Grow both contact buffers to hold ``needed`` rows, keeping the first ``keep`` rows
@@ -501,11 +386,7 @@ class DdaSolver:
             "kinetic0": float(self.kinetic0),
             "compute_seconds": float(self.compute_seconds),
             **arrays,
-            "pairs": self.pairs[:npairs].copy(),
-            "cint": self.buf.cint[:nc].copy(),
-            "cgeo": self.buf.cgeo[:nc].copy(),
-            "chist": self.buf.chist[:nc].copy(),
-            "cflag": self.buf.cflag[:nc].copy(),
+            **contact_rows_state(self.buf, self.pairs, nc, npairs),
             "pl_block": self.pl_block.copy(),
             "pl_body": self.pl_body.copy(),
             "pl_force": self.pl_force.copy(),
@@ -534,13 +415,7 @@ class DdaSolver:
         npairs = int(fixed["isim"][S.I_NPAIRS])
         if int(fixed["isim"][S.I_PHASE]) != S.PH_STEP:
             raise SolverError("checkpoint state was taken inside a step (not at a step boundary)")
-        pairs = array("pairs", (npairs, 2), np.int64)
-        rows = {
-            "cint": array("cint", (nc, N_CINT), np.int64),
-            "cgeo": array("cgeo", (nc, N_CGEO), np.float64),
-            "chist": array("chist", (nc, N_CHIST), np.float64),
-            "cflag": array("cflag", (nc, N_CFLAG), np.int8),
-        }
+        pairs, rows = read_contact_rows(array, nc, npairs)
         n_pl = len(np.atleast_1d(state.get("pl_block", np.zeros(0, np.int64))))
         loads = {
             "pl_block": array("pl_block", (n_pl,), np.int64),
@@ -549,400 +424,11 @@ class DdaSolver:
         }
         for name, a in fixed.items():
             getattr(self, name)[...] = a
-        if npairs > len(self.pairs):
-            self.pairs = np.zeros((int(1.5 * npairs) + 16, 2), np.int64)
-        self.pairs[:npairs] = pairs
-        if nc > self.buf.capacity:
-            # Nothing of the fresh buffer is kept: the checkpoint's rows replace it (isim, now
-            # the checkpoint's, counts more rows than the fresh buffer holds).
-            self._grow_contacts(nc, keep=0)
-        for name, a in rows.items():
-            getattr(self.buf, name)[:nc] = a
+        # Nothing of the fresh buffer is kept when it grows: the checkpoint's rows replace it
+        # (isim, now the checkpoint's, counts more rows than the fresh buffer holds).
+        put_contact_rows(self, pairs, rows, lambda n: self._grow_contacts(n, keep=0))
         for name, a in loads.items():
             setattr(self, name, a.copy())
         self.dt = scalar("dt")
         self.kinetic0 = scalar("kinetic0")
         self.compute_seconds = scalar("compute_seconds")
-
-    # ------------------------------------------------------------------ reporting
-    def failure_message(self, status: int) -> str:
-        b = self.model.blocks
-        bad = int(self.isim[S.I_BAD])
-        t = self.time
-        if status == S.NO_LAW:
-            ia = self.buf.cint[bad, CI_BLOCK_A]
-            ib = self.buf.cint[bad, CI_BLOCK_B]
-            ma = self.model.material_names[b.material[ia]]
-            mb = self.model.material_names[b.material[ib]]
-            return (
-                f"at t = {t:.6g} s blocks '{b.names[ia]}' (material '{ma}') and "
-                f"'{b.names[ib]}' (material '{mb}') came into contact but no joint law "
-                f"applies: add a [[joint]] with between = ['{ma}', '{mb}'] or a default joint"
-            )
-        when = f"at t = {t:.6g} s (step {self.steps})"
-        dt_try = f"dt = {self.sim[S.S_DT_TRY]:.3g} s"
-        if status == S.UNSTABLE_NAN:
-            k = int(self.isim[S.I_BAD_BLOCK])
-            bad_rows = np.nonzero(~np.all(np.isfinite(self.bs), axis=1))[0]
-            if len(bad_rows):
-                k = int(bad_rows[0])
-                row = self.bs[k]
-                parts = {
-                    "position": row[B.BS_X : B.BS_TH + 1],
-                    "deformation": row[B.BS_F11 : B.BS_F22 + 1],
-                    "velocity": row[B.BS_V : B.BS_V + 6],
-                    "stress": row[B.BS_SXX : B.BS_SXY + 1],
-                    "strain": row[B.BS_EXX : B.BS_GXY + 1],
-                }
-                what = ", ".join(n for n, v in parts.items() if not np.all(np.isfinite(v)))
-                return (
-                    f"{when} the {what} of block '{b.names[k]}' is not finite: the run is "
-                    "numerically unstable"
-                )
-            who = f" (block '{b.names[k]}')" if 0 <= k < b.n_blocks else ""
-            return (
-                f"{when} the DDA system could not be solved{who} even after {U.MAX_CUTS} "
-                f"time-step cuts ({dt_try}): not positive definite or not finite — check the "
-                "penalty and the materials"
-            )
-        if status == S.UNSTABLE_OVERLAP:
-            ia = self.buf.cint[bad, CI_BLOCK_A]
-            ib = self.buf.cint[bad, CI_BLOCK_B]
-            ratio = float(self.sim[S.S_BAD_VALUE])
-            head = (
-                f"{when} the penetration between blocks '{b.names[ia]}' and '{b.names[ib]}' "
-                f"reached {ratio:.3g} of the smaller block's size (limit {U.OVERLAP_LIMIT:g})"
-            )
-            if self.steps == 0:
-                return (
-                    f"{head} at the start: the blocks were placed inside one another (the "
-                    "[contact] max_initial_overlap let it through); move them apart"
-                )
-            return (
-                f"{head} with the penalty at its cap ({self.sim[S.S_PENALTY]:.3g} x E): the "
-                "contact penalty is far too low for the loads"
-            )
-        if status == S.UNSTABLE_ENERGY:
-            k = int(self.isim[S.I_BAD_BLOCK])
-            who = f"; block '{b.names[k]}' moves fastest" if 0 <= k < b.n_blocks else ""
-            return (
-                f"{when} the kinetic energy reached "
-                f"{self.sim[S.S_BAD_VALUE]:.4g} J/m, more than {U.KE_FACTOR:g} x the energy "
-                "available (initial kinetic + potential energy released + boundary and "
-                f"penalty-raise work, limit {self.sim[S.S_BAD_LIMIT]:.4g} J/m){who}: the run is "
-                f"numerically unstable ({dt_try})"
-            )
-        if status == S.UNSTABLE_OCI:
-            who = ""
-            if 0 <= bad < int(self.isim[S.I_NCONT]):
-                ia = self.buf.cint[bad, CI_BLOCK_A]
-                ib = self.buf.cint[bad, CI_BLOCK_B]
-                who = f" (e.g. the contact between blocks '{b.names[ia]}' and '{b.names[ib]}')"
-            if self.sim[S.S_BAD_VALUE] < 0.0:
-                return (
-                    f"{when} the open-close iteration did not converge: a sliding contact{who} "
-                    "still slips against its friction force (accepting it would create energy) "
-                    f"after {U.MAX_CUTS} time-step cuts ({dt_try}); raise [solver] "
-                    "max_oci_iterations or lower dt"
-                )
-            return (
-                f"{when} the open-close iteration did not converge: contacts still open and "
-                f"close{who} after {self.model.scene.solver.max_oci_iterations} iterations "
-                f"and {U.MAX_CUTS} time-step cuts ({dt_try}); raise [solver] "
-                "max_oci_iterations or lower dt"
-            )
-        return f"{when} status {status}"
-
-    def energy(self) -> dict:
-        """Energy ledger (J per m thickness) at the last accepted step.
-
-        ``algorithmic_dissipated`` is the β = ½, γ = 1 scheme's own dissipation, ½ Dᵀ K D of the
-        springs and the block elasticity per step; with it the balance closes up to the
-        geometric non-linearity of a step (large rotations, sliding along a contact).
-        """
-        a = self.acc
-        elastic = float(a[S.A_STRAIN] + a[S.A_SPRING] + a[S.A_FIXED])
-        terms = {
-            "kinetic": float(a[S.A_KINETIC]) if self.steps else self.kinetic0,
-            "potential": float(a[S.A_POTENTIAL]),
-            "elastic": elastic,
-            "strain_energy": float(a[S.A_STRAIN]),
-            "contact_spring_energy": float(a[S.A_SPRING] + a[S.A_FIXED]),
-            "friction_dissipated": float(a[S.A_FRICTION]),
-            "damping_dissipated": float(a[S.A_DAMPING]),
-            "contact_damping_dissipated": 0.0,
-            "algorithmic_dissipated": float(a[S.A_ALGO]),
-            "boundary_work": float(a[S.A_BOUNDARY]),
-            "penalty_change_work": float(a[S.A_PENALTY_WORK]),
-            "initial_kinetic": self.kinetic0,
-            # Springs of the Coulomb contacts closed at the start (blocks placed overlapping).
-            "initial_elastic": float(a[S.A_ELASTIC0]),
-        }
-        residual = (
-            terms["kinetic"]
-            + terms["potential"]
-            + elastic
-            + terms["friction_dissipated"]
-            + terms["damping_dissipated"]
-            + terms["algorithmic_dissipated"]
-            - terms["boundary_work"]
-            - terms["penalty_change_work"]
-            - self.kinetic0
-            - terms["initial_elastic"]
-        )
-        residual += self._interaction_terms(terms)
-        scale = max(abs(v) for v in terms.values()) or 1.0
-        terms["residual"] = residual
-        terms["relative_residual"] = residual / scale
-        return terms
-
-    def _interaction_terms(self, terms: dict) -> float:
-        """Water and bolt terms of the ledger (added to ``terms``); their share of the residual.
-
-        ``water_work`` is the work of the water loads, Σ Fwᵀ D over the steps (an input, like
-        boundary work); ``bolt_elastic`` N²/(2 k_a) + ½ k_s |s|², ``bolt_plastic_dissipated``
-        Σ N_y |Δδp|, ``bolt_algorithmic_dissipated`` the implicit scheme's ½ Dᵀ K D of the bolt
-        springs; ``initial_bolt_elastic`` the pretension's energy Σ T0²/(2 k_a).
-        """
-        a = self.acc
-        extra = 0.0
-        if self.model.water is not None:
-            terms["water_work"] = float(a[S.A_WATER_WORK])
-            extra -= terms["water_work"]
-        if len(self.bolt_state):
-            el = float(a[S.A_BOLT_ELASTIC]) if self.steps else self.bolt_elastic0
-            terms["bolt_elastic"] = el
-            terms["bolt_plastic_dissipated"] = float(a[S.A_BOLT_PLASTIC])
-            terms["bolt_algorithmic_dissipated"] = float(a[S.A_BOLT_ALGO])
-            terms["initial_bolt_elastic"] = self.bolt_elastic0
-            extra += el + float(a[S.A_BOLT_PLASTIC] + a[S.A_BOLT_ALGO]) - self.bolt_elastic0
-        if len(self.bond_state):
-            terms["bond_elastic"] = float(a[S.A_BOND_ELASTIC])
-            terms["bond_fracture_dissipated"] = float(a[S.A_BOND_FRACTURE])
-            terms["bond_algorithmic_dissipated"] = float(a[S.A_BOND_ALGO])
-            extra += float(a[S.A_BOND_ELASTIC] + a[S.A_BOND_FRACTURE] + a[S.A_BOND_ALGO])
-        return extra
-
-    def bond_stresses(self) -> dict:
-        """Per bond Gauss point: normal stress ``sn`` (Pa, compression positive), shear stress
-        ``tau`` (Pa) of the intact points (0 once broken), ``state`` (0 intact, 1 broken in
-        tension, 2 in shear) and ``t_break`` (s, NaN while intact)."""
-        bd, bs = self.bd, self.bs
-        if not len(self.bond_state):
-            z = np.zeros(0)
-            return {"sn": z, "tau": z.copy(), "state": z.astype(np.int64), "t_break": z.copy()}
-
-        def moved(blk, r):
-            f = bs[blk, B.BS_F11 : B.BS_F22 + 1].reshape(-1, 2, 2)
-            return bs[blk, B.BS_UX : B.BS_UY + 1] + np.einsum("kij,kj->ki", f, r) - r
-
-        d = moved(bd["b"], bd["rb"]) - moved(bd["a"], bd["ra"])
-        n = bd["normal"]
-        dn = np.sum(d * n, axis=1)
-        ds = -d[:, 0] * n[:, 1] + d[:, 1] * n[:, 0]
-        intact = self.bond_state[:, W.BD_STATE] == W.BOND_INTACT
-        return {
-            "sn": np.where(intact, -bd["kn"] * dn, 0.0),
-            "tau": np.where(intact, bd["ks"] * ds, 0.0),
-            "state": self.bond_state[:, W.BD_STATE].astype(np.int64),
-            "t_break": self.bond_state[:, W.BD_TBREAK].copy(),
-        }
-
-    def _bond_output(self):
-        """(stresses per point, BOND_* state per bond, broken points per bond, normal and shear
-        force per bond in N/m) for the bond outputs; the points are the bond table's, two per
-        bond in order."""
-        st = self.bond_stresses()
-        w = self.bd["w"]
-        fn = (st["sn"] * w).reshape(-1, 2).sum(axis=1)
-        fs = (st["tau"] * w).reshape(-1, 2).sum(axis=1)
-        broken = (st["state"] != W.BOND_INTACT).reshape(-1, 2).sum(axis=1)
-        # BOND_INTACT / BOND_PARTLY_BROKEN / BOND_BROKEN are 0 / 1 / 2 broken points.
-        return st, broken.astype(np.int64), broken, fn, fs
-
-    def bond_frame(self):
-        """Bond lines for a VTK frame (None without bonds): the faces moved rigidly with the
-        bond's first cell (the cells are near-rigid), cell data as for DEM."""
-        if not len(self.bond_state):
-            return None
-        from rockdem.solvers.rbsm.cells import bond_frame_data
-
-        _st, states, broken, fn, fs = self._bond_output()
-        return bond_frame_data(self.model, self.pos, states, broken, fn, fs)
-
-    def bond_table(self):
-        """Text of bonds.csv (None without bonds), the columns of the DEM and static solvers."""
-        if not len(self.bond_state):
-            return None
-        from rockdem.solvers.rbsm.cells import bond_table_csv
-
-        st, states, _broken, fn, fs = self._bond_output()
-        return bond_table_csv(self.model, states, st["t_break"], st["state"], fn, fs)
-
-    def bond_ledger(self) -> dict:
-        """Bond counts of the summary: points, broken points (in tension, in shear)."""
-        st = self.bond_state[:, W.BD_STATE]
-        return {
-            "bond_points": int(len(st)),
-            "broken_points": int(np.sum(st != W.BOND_INTACT)),
-            "broken_points_tension": int(np.sum(st == W.BOND_TENSION)),
-            "broken_points_shear": int(np.sum(st == W.BOND_SHEAR)),
-        }
-
-    def bolt_forces(self) -> dict:
-        """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
-        bolts = self.model.bolts
-        if bolts is None:
-            return {}
-        st = self.bolt_state
-        return {
-            name: {
-                "axial_force": float(st[i, W.BT_N] * bolts.spacing[i]),
-                "shear_force": float(st[i, W.BT_S] * bolts.spacing[i]),
-                "plastic_elongation": float(st[i, W.BT_DP]),
-            }
-            for i, name in enumerate(bolts.names)
-        }
-
-    def state_columns(self) -> dict:
-        """History columns (one value per block): DEM's six, then :meth:`extra_columns`."""
-        return {
-            "x": self.bs[:, B.BS_X].copy(),
-            "y": self.bs[:, B.BS_Y].copy(),
-            "rotation": self.bs[:, B.BS_TH].copy(),
-            "vx": self.bs[:, B.BS_V].copy(),
-            "vy": self.bs[:, B.BS_V + 1].copy(),
-            "omega": self.bs[:, B.BS_V + 2].copy(),
-            **self.extra_columns(),
-            **self._bond_columns(),
-        }
-
-    def _bond_columns(self) -> dict:
-        """Per block: broken bond points on its faces (``bonds_broken``; only with bonds)."""
-        if not len(self.bond_state):
-            return {}
-        broken = self.bond_state[:, W.BD_STATE] != W.BOND_INTACT
-        nb = self.model.blocks.n_blocks
-        count = np.bincount(self.bd["a"][broken], minlength=nb) + np.bincount(
-            self.bd["b"][broken], minlength=nb
-        )
-        return {"bonds_broken": count.astype(np.float64)}
-
-    def extra_columns(self) -> dict:
-        """DDA's further per-block columns: stresses (Pa, tension positive), accumulated strains
-        (γ engineering shear) and the area ratio S/S0."""
-        f = self.bs[:, B.BS_F11 : B.BS_F22 + 1]
-        return {
-            "sxx": self.bs[:, B.BS_SXX].copy(),
-            "syy": self.bs[:, B.BS_SYY].copy(),
-            "sxy": self.bs[:, B.BS_SXY].copy(),
-            "exx": self.bs[:, B.BS_EXX].copy(),
-            "eyy": self.bs[:, B.BS_EYY].copy(),
-            "gxy": self.bs[:, B.BS_GXY].copy(),
-            "area_ratio": f[:, 0] * f[:, 3] - f[:, 1] * f[:, 2],
-        }
-
-    def world_outline(self) -> np.ndarray:
-        """World coordinates of every block outline (deformed), (n_outline, 2)."""
-        b = self.model.blocks
-        out = np.empty_like(b.outline_vertices)
-        for k in range(b.n_blocks):
-            s, e = b.outline_offsets[k], b.outline_offsets[k + 1]
-            f = self.bs[k, B.BS_F11 : B.BS_F22 + 1].reshape(2, 2)
-            out[s:e] = self.bs[k, B.BS_X : B.BS_Y + 1] + b.outline_vertices[s:e] @ f.T
-        return out
-
-    def contacts(self) -> dict:
-        """Current contacts as arrays (point, normal, force, gap, length, state)."""
-        n = int(self.isim[S.I_NCONT])
-        g = self.buf.cgeo[:n]
-        return {
-            "point": g[:, 0:2].copy(),
-            "normal": g[:, 2:4].copy(),
-            "gap": g[:, 4].copy(),
-            "length": g[:, 5].copy(),
-            "force": g[:, 6:8].copy(),
-            "state": self.buf.cflag[:n, 0].astype(np.int64),
-            "block_a": self.buf.cint[:n, CI_BLOCK_A].copy(),
-            "block_b": self.buf.cint[:n, CI_BLOCK_B].copy(),
-            "normal_stress": self.buf.chist[:n, 0].copy(),
-            "shear_stress": self.buf.chist[:n, 1].copy(),
-            "shear_displacement": self.buf.chist[:n, 2].copy(),
-        }
-
-    def ledger(self) -> dict:
-        """Solver-specific part of the summary: the foundation's keys and DDA's own."""
-        s = self.model.scene.solver
-        i, sim = self.isim, self.sim
-        steps = max(self.steps, 1)
-        e_max = self.settings["e_max"]
-        p = float(sim[S.S_PENALTY]) * e_max
-        free = self.model.blocks.kind == FREE
-        m_min = float(np.min(self.model.blocks.mass[free])) if np.any(free) else math.inf
-        dt_crit = 2.0 / math.sqrt(4.0 * p / m_min) if math.isfinite(m_min) else math.inf
-        dt_mean = float(sim[S.S_DT_SUM]) / steps
-        out = {
-            "dt": self.dt,
-            "dt_mean": dt_mean,
-            "dt_min": float(sim[S.S_DT_MIN_USED]) if self.steps else self.dt,
-            "dt_max_used": float(sim[S.S_DT_MAX_USED]),
-            "dt_crit": dt_crit,
-            "dt_ratio": dt_mean / dt_crit if math.isfinite(dt_crit) else 0.0,
-            "dt_cuts": int(i[S.I_DT_CUTS]),
-            "dt_cuts_open_close": int(i[S.I_OCI_CUTS]),
-            "dt_cuts_g2": int(i[S.I_G2_CUTS]),
-            "oci_iterations_mean": float(i[S.I_OCI_TOTAL]) / steps,
-            "oci_iterations_max": int(i[S.I_OCI_MAX]),
-            "oci_two_cycles": int(i[S.I_2CYCLES]),
-            "oci_unconverged_steps": int(i[S.I_UNCONVERGED]),
-            "oci_capped_friction_steps": int(i[S.I_SLIP_CAPPED]),
-            "dt_cuts_reversed_slip": int(i[S.I_REVERSED]),
-            "solves": int(i[S.I_SOLVES]),
-            "linear_solver": s.linear_solver,
-            "cg_iterations_mean": float(i[S.I_CG_ITERS]) / max(int(i[S.I_SOLVES]), 1),
-            "cg_iterations_max": int(i[S.I_CG_MAX]),
-            "penalty": p,
-            "penalty_factor": p / e_max,
-            "penalty_requested": s.penalty,
-            "penalty_raises": int(i[S.I_PEN_RAISES]),
-            "penalty_precision_capped_max": int(i[S.I_CAPPED]),
-            "shear_stiffness": s.shear_ratio * p,
-            "k01": self.settings["k01"],
-            "g2": s.g2,
-            "plane": s.plane,
-            "exact_rotation": s.exact_rotation,
-            "max_penetration_to_limit": float(sim[S.S_WORST_RATIO]),
-            "max_contacts": int(i[S.I_MAXCONT]),
-            "contact_updates": int(i[S.I_UPDATES]),
-            "pair_rebuilds": int(i[S.I_NREBUILDS]),
-            "max_overlap_to_size": float(self.acc[S.A_MAX_OVL_SIZE]),
-            "max_overlap_to_length": float(self.acc[S.A_MAX_OVL_LEN]),
-            "unbalanced_ratio": float(self.acc[S.A_RATIO]),
-        }
-        # [solver] start: DDA's implicit first step solves the placed contacts' compression
-        # (docs/architecture.md, "Blocks at rest"), whichever start is asked for.
-        out["start"] = {
-            "start": "equilibrium",
-            "requested": s.start,
-            "note": "DDA: the implicit first step solves the placed contacts' compression",
-        }
-        if self.model.bolts is not None:
-            out["bolts"] = self.bolt_forces()
-        if len(self.bond_state):
-            out.update(self.bond_ledger())
-        self._runtime_warnings(out)
-        return out
-
-    def _runtime_warnings(self, led: dict) -> None:
-        notes = []
-        if led["penalty_raises"]:
-            notes.append(
-                f"penetration reached {self.sim[S.S_RAISE_RATIO]:.3g} x the limit "
-                f"(max_penetration = {self.model.scene.solver.max_penetration:g} of the block "
-                f"size) at t = {self.sim[S.S_RAISE_T]:.4g} s: penalty raised "
-                f"{led['penalty_raises']} time(s) to {led['penalty_factor']:.3g} x E"
-            )
-        for n in notes:
-            if n not in self.model.warnings:
-                self.model.warnings.append(n)
-                warnings.warn(n, stacklevel=3)

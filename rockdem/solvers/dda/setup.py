@@ -30,9 +30,11 @@ import numpy as np
 
 from rockdem.core.errors import SceneError
 from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
+from rockdem.interactions.bolts import BP_T0, N_BP
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import TAN_PSI
 from rockdem.solvers.dda import blocks as B
+from rockdem.solvers.dda import interactions as W
 from rockdem.solvers.dda import step as S
 
 #: Open–close force band per unit E and block size (tolerance = band × E / p × size).
@@ -265,3 +267,102 @@ def config(model, settings, det_tol, cell) -> np.ndarray:
     cfg[S.C_REV_TOL] = REVERSED_SLIP_TOL
     cfg[S.C_REV_FRAC] = REVERSED_WORK_FRACTION
     return cfg
+
+
+def interaction_arrays(model, ublk, nu, cfg) -> dict:
+    """Water, bolt and bond arrays of the DDA step (rockdem.solvers.dda.interactions), by the
+    solver attribute names they become; dummies of zero rows when a load is undeclared.
+
+    Parameters
+    ----------
+    model : Model
+    ublk : (nu,) int64
+        Block of each unknown.
+    nu : int
+        Number of unknown blocks.
+    cfg : (N_CFG,) float64, in/out
+        Step settings: the water flag and γw (N/m³) are set here.
+
+    Returns
+    -------
+    dict
+        ``w_on`` (nu,) int8, ``wload`` (max(nu, 1), 6), ``w_xs``, ``w_zs`` (n_points,) m;
+        ``bolt_blocks``, ``bolt_par``, ``bolt_state`` (n_bolts, ·), ``bolt_elastic0`` (J/m);
+        the bond arrays of :func:`bond_arrays`; the spring rows ``bg`` (n_rows, N_BG), ``bu``
+        and ``sdrv`` (n_rows, 2) int64 (bolts first, then bond points).
+    """
+    b = model.blocks
+    water = model.water
+    out = {
+        "w_on": (b.kind[ublk] == FREE).astype(np.int8),
+        "wload": np.zeros((max(nu, 1), 6)),
+    }
+    if water is not None:
+        sf = np.asarray(water.surface, float)
+        out["w_xs"] = np.ascontiguousarray(sf[:, 0])
+        out["w_zs"] = np.ascontiguousarray(sf[:, 1])
+        cfg[S.C_WATER] = 1.0
+        cfg[S.C_GAMMA_W] = float(water.unit_weight)
+    else:
+        out["w_xs"] = np.zeros(1)
+        out["w_zs"] = np.zeros(1)
+    bolts = model.bolts
+    nbolt = 0 if bolts is None else len(bolts.names)
+    if nbolt:
+        out["bolt_blocks"] = np.ascontiguousarray(bolts.blocks, dtype=np.int64)
+        out["bolt_par"] = np.ascontiguousarray(bolts.par, dtype=np.float64)
+    else:
+        out["bolt_blocks"] = np.zeros((0, 2), np.int64)
+        out["bolt_par"] = np.zeros((0, N_BP))
+    bolt_state = np.zeros((nbolt, W.N_BOLT))
+    if nbolt:
+        bolt_state[:, W.BT_N] = out["bolt_par"][:, BP_T0]  # the pretension
+    out["bolt_state"] = bolt_state
+    out["bolt_elastic0"] = bolts.initial_elastic() if nbolt else 0.0
+    out.update(bond_arrays(model))
+    npt = len(out["bond_state"])
+    out["bg"] = np.zeros((nbolt + npt, W.N_BG))
+    out["bu"] = np.full((nbolt + npt, 2), -1, np.int64)
+    sdrv = np.full((nbolt + npt, 2), -1, np.int64)
+    if npt:
+        # A driven cell's known step displacement loads the other end (driven_loads).
+        for end, key in ((0, "a"), (1, "b")):
+            blk = out["bd"][key]
+            sdrv[nbolt:, end] = np.where(b.kind[blk] == DRIVEN, blk, -1)
+    out["sdrv"] = sdrv
+    return out
+
+
+def bond_arrays(model) -> dict:
+    """Bond Gauss points (one spring row each after the bolts' rows): ``bd`` (the point
+    arrays of ``Bonds.point_arrays``), the sorted bonded pair keys ``pair_key`` a·n_blocks + b,
+    each point's pair ``pt_pair``, the scratch ``pair_count`` and ``bond_state``
+    (n_points, N_BOND) with ``BD_TBREAK`` NaN (intact)."""
+    b = model.blocks
+    bonds = model.bonds
+    npt = 0 if bonds is None else bonds.n_points
+    if npt:
+        pa = bonds.point_arrays(b.centroid)
+        bd = {k: np.ascontiguousarray(v) for k, v in pa.items()}
+        keys = pa["a"] * b.n_blocks + pa["b"]
+        pair_key, pt_pair = np.unique(keys, return_inverse=True)
+        pt_pair = pt_pair.astype(np.int64)
+    else:
+        z2 = np.zeros((0, 2))
+        zi = np.zeros(0, np.int64)
+        bd = {
+            "a": zi, "b": zi.copy(), "ra": z2, "rb": z2.copy(), "normal": z2.copy(),
+            "w": np.zeros(0), "kn": np.zeros(0), "ks": np.zeros(0),
+            "strength": np.zeros((0, 5)),
+        }  # fmt: skip
+        pair_key = np.zeros(0, np.int64)
+        pt_pair = np.zeros(0, np.int64)
+    bond_state = np.zeros((npt, W.N_BOND))
+    bond_state[:, W.BD_TBREAK] = np.nan
+    return {
+        "bd": bd,
+        "pair_key": pair_key,
+        "pt_pair": pt_pair,
+        "pair_count": np.zeros(len(pair_key), np.int64),
+        "bond_state": bond_state,
+    }

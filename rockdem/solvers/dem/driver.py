@@ -27,15 +27,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.buffers import ContactBuffer
-from rockdem.contact.narrowphase2d import detect_contacts_2d
 from rockdem.core.errors import SceneError
 from rockdem.core.layout import (
-    CG_GAP,
-    CI_BLOCK_A,
-    CI_BLOCK_B,
-    CI_JOINT,
     N_CFLAG,
     N_CGEO,
     N_CHIST,
@@ -44,6 +38,7 @@ from rockdem.core.layout import (
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions import loads as L
 from rockdem.model.model import Model, critical_time_step
+from rockdem.solvers.common import check_initial_contacts, contact_arrays, detect_now, piece_grid
 from rockdem.solvers.dem import kernels as K
 from rockdem.solvers.rbsm.cells import DemBonds
 from rockdem.solvers.state_reader import StateReader
@@ -120,15 +115,7 @@ class DemSolver:
             self.pos, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world
         )
         self.pad = b.rounding + c.tolerance + 0.5 * c.margin
-        piece_radius = np.array(
-            [
-                np.max(np.hypot(*(b.core_vertices[s:e] - b.core_vertices[s:e].mean(0)).T))
-                for s, e in zip(b.vertex_offsets[:-1], b.vertex_offsets[1:], strict=True)
-            ]
-        )
-        side = 2.0 * (piece_radius + self.pad)
-        self.is_large = side > 8.0 * np.median(side)
-        self.cell = float(np.max(side[~self.is_large])) if np.any(~self.is_large) else 1.0
+        self.is_large, self.cell = piece_grid(b, self.pad)
         self.piece_free = (b.kind == FREE)[b.piece_block]
         self.boxes = np.zeros((b.n_pieces, 4))
         self.scratch = np.zeros((4 * b.n_pieces + 1, 4), np.int64)
@@ -187,76 +174,15 @@ class DemSolver:
     # ------------------------------------------------------------------ initial checks
     def _detect_now(self) -> int:
         """Detection at the current state (Python-side, for checks), into ``self.new``."""
-        b = self.model.blocks
-        piece_boxes(self.core_world, b.vertex_offsets, self.pad, self.boxes)
-        while True:
-            n_pairs = find_pairs(
-                self.boxes,
-                b.piece_block,
-                self.piece_free,
-                self.is_large,
-                self.cell,
-                self.pairs,
-                self.scratch,
-            )
-            if n_pairs < 0:
-                self.scratch = np.zeros((-n_pairs + 16, 4), np.int64)
-            elif n_pairs > len(self.pairs):
-                self.pairs = np.zeros((int(1.5 * n_pairs) + 16, 2), np.int64)
-            else:
-                break
-        while True:
-            nc = detect_contacts_2d(
-                self.pairs,
-                n_pairs,
-                self.core_world,
-                b.vertex_offsets,
-                b.piece_block,
-                b.rounding,
-                b.edge_joint,
-                b.material,
-                self.model.pair_joint,
-                self.model.contact.tolerance,
-                self.new.cint,
-                self.new.cgeo,
-            )
-            if nc <= self.new.capacity:
-                return nc
-            self.new = self.new.grown(nc, 0)
-            self.buf = self.buf.grown(nc, 0)
+        return detect_now(self, self.pad, self.cell, self._grow_both)
+
+    def _grow_both(self, nc: int) -> None:
+        self.new = self.new.grown(nc, 0)
+        self.buf = self.buf.grown(nc, 0)
 
     def _check_initial_contacts(self) -> None:
-        b = self.model.blocks
         nc = self._detect_now()
-        cint, cgeo = self.new.cint[:nc], self.new.cgeo[:nc]
-        src = f"{self.model.scene.source}: " if self.model.scene.source else ""
-        for k in range(nc):
-            ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
-            if cint[k, CI_JOINT] < 0:
-                ma = self.model.material_names[b.material[ia]]
-                mb = self.model.material_names[b.material[ib]]
-                raise SceneError(
-                    f"blocks '{b.names[ia]}' (material '{ma}') and '{b.names[ib]}' (material "
-                    f"'{mb}') touch but no joint law applies: add a [[joint]] with between = "
-                    f"['{ma}', '{mb}'] or a default [[joint]] without 'between'",
-                    f"{src}[[joint]]",
-                )
-        overlap = -cgeo[:, CG_GAP]
-        limit = self.model.contact.max_initial_overlap * np.minimum(
-            self.size[cint[:, CI_BLOCK_A]], self.size[cint[:, CI_BLOCK_B]]
-        )
-        bad = np.nonzero(overlap > limit)[0]
-        if len(bad):
-            k = bad[np.argmax(overlap[bad] / limit[bad])]
-            ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
-            from rockdem.geometry.overlap import initial_overlap_message
-
-            raise SceneError(
-                initial_overlap_message(
-                    b, ia, ib, overlap[k], self.model.contact.max_initial_overlap
-                ),
-                f"{src}[[block]] '{b.names[ia]}'",
-            )
+        check_initial_contacts(self.model, self.size, self.new.cint[:nc], self.new.cgeo[:nc])
 
     # ------------------------------------------------------------------ initial state
     def prepare_start(self) -> dict:
@@ -660,21 +586,7 @@ class DemSolver:
 
     def contacts(self) -> dict:
         """Current contacts as arrays (point, normal, force, gap, length, state)."""
-        n = int(self.isim[K.I_NCONT])
-        g = self.buf.cgeo[:n]
-        return {
-            "point": g[:, 0:2].copy(),
-            "normal": g[:, 2:4].copy(),
-            "gap": g[:, 4].copy(),
-            "length": g[:, 5].copy(),
-            "force": g[:, 6:8].copy(),
-            "state": self.buf.cflag[:n, 0].astype(np.int64),
-            "block_a": self.buf.cint[:n, CI_BLOCK_A].copy(),
-            "block_b": self.buf.cint[:n, CI_BLOCK_B].copy(),
-            "normal_stress": self.buf.chist[:n, 0].copy(),
-            "shear_stress": self.buf.chist[:n, 1].copy(),
-            "shear_displacement": self.buf.chist[:n, 2].copy(),
-        }
+        return contact_arrays(self.buf, int(self.isim[K.I_NCONT]))
 
     def ledger(self) -> dict:
         """Solver-specific part of the summary."""
