@@ -25,28 +25,8 @@ import numpy as np
 
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.narrowphase2d import detect_contacts_2d
+from rockdem.core import layout as CL
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import (
-    CF_STATE,
-    CG_FX,
-    CG_FY,
-    CG_GAP,
-    CG_LEN,
-    CG_NX,
-    CG_NY,
-    CG_PX,
-    CG_PY,
-    CH_SN,
-    CH_TS,
-    CH_US,
-    CI_BLOCK_A,
-    CI_BLOCK_B,
-    CI_JOINT,
-    N_CFLAG,
-    N_CGEO,
-    N_CHIST,
-    N_CINT,
-)
 
 #: A piece whose box side exceeds this multiple of the median side skips the uniform grid
 #: (it is tested against every piece): one huge ground block would otherwise set the cell size.
@@ -141,8 +121,8 @@ def check_initial_contacts(model, size: np.ndarray, cint: np.ndarray, cgeo: np.n
     b = model.blocks
     src = f"{model.scene.source}: " if model.scene.source else ""
     for k in range(len(cint)):
-        ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
-        if cint[k, CI_JOINT] < 0:
+        ia, ib = cint[k, CL.CI_BLOCK_A], cint[k, CL.CI_BLOCK_B]
+        if cint[k, CL.CI_JOINT] < 0:
             ma = model.material_names[b.material[ia]]
             mb = model.material_names[b.material[ib]]
             raise SceneError(
@@ -151,14 +131,14 @@ def check_initial_contacts(model, size: np.ndarray, cint: np.ndarray, cgeo: np.n
                 f"['{ma}', '{mb}'] or a default [[joint]] without 'between'",
                 f"{src}[[joint]]",
             )
-    overlap = -cgeo[:, CG_GAP]
+    overlap = -cgeo[:, CL.CG_GAP]
     limit = model.contact.max_initial_overlap * np.minimum(
-        size[cint[:, CI_BLOCK_A]], size[cint[:, CI_BLOCK_B]]
+        size[cint[:, CL.CI_BLOCK_A]], size[cint[:, CL.CI_BLOCK_B]]
     )
     bad = np.nonzero(overlap > limit)[0]
     if len(bad):
         k = bad[np.argmax(overlap[bad] / limit[bad])]
-        ia, ib = cint[k, CI_BLOCK_A], cint[k, CI_BLOCK_B]
+        ia, ib = cint[k, CL.CI_BLOCK_A], cint[k, CL.CI_BLOCK_B]
         from rockdem.geometry.overlap import initial_overlap_message
 
         raise SceneError(
@@ -178,17 +158,17 @@ def contact_arrays(buf, n: int) -> dict:
     g = buf.cgeo[:n]
     h = buf.chist[:n]
     return {
-        "point": g[:, CG_PX : CG_PY + 1].copy(),
-        "normal": g[:, CG_NX : CG_NY + 1].copy(),
-        "gap": g[:, CG_GAP].copy(),
-        "length": g[:, CG_LEN].copy(),
-        "force": g[:, CG_FX : CG_FY + 1].copy(),
-        "state": buf.cflag[:n, CF_STATE].astype(np.int64),
-        "block_a": buf.cint[:n, CI_BLOCK_A].copy(),
-        "block_b": buf.cint[:n, CI_BLOCK_B].copy(),
-        "normal_stress": h[:, CH_SN].copy(),
-        "shear_stress": h[:, CH_TS].copy(),
-        "shear_displacement": h[:, CH_US].copy(),
+        "point": g[:, CL.CG_PX : CL.CG_PY + 1].copy(),
+        "normal": g[:, CL.CG_NX : CL.CG_NY + 1].copy(),
+        "gap": g[:, CL.CG_GAP].copy(),
+        "length": g[:, CL.CG_LEN].copy(),
+        "force": g[:, CL.CG_FX : CL.CG_FY + 1].copy(),
+        "state": buf.cflag[:n, CL.CF_STATE].astype(np.int64),
+        "block_a": buf.cint[:n, CL.CI_BLOCK_A].copy(),
+        "block_b": buf.cint[:n, CL.CI_BLOCK_B].copy(),
+        "normal_stress": h[:, CL.CH_SN].copy(),
+        "shear_stress": h[:, CL.CH_TS].copy(),
+        "shear_displacement": h[:, CL.CH_US].copy(),
     }
 
 
@@ -210,10 +190,10 @@ def read_contact_rows(array, nc: int, npairs: int) -> tuple[np.ndarray, dict]:
     dtype) from a :func:`contact_rows_state` part of a checkpoint."""
     pairs = array("pairs", (npairs, 2), np.int64)
     rows = {
-        "cint": array("cint", (nc, N_CINT), np.int64),
-        "cgeo": array("cgeo", (nc, N_CGEO), np.float64),
-        "chist": array("chist", (nc, N_CHIST), np.float64),
-        "cflag": array("cflag", (nc, N_CFLAG), np.int8),
+        "cint": array("cint", (nc, CL.N_CINT), np.int64),
+        "cgeo": array("cgeo", (nc, CL.N_CGEO), np.float64),
+        "chist": array("chist", (nc, CL.N_CHIST), np.float64),
+        "cflag": array("cflag", (nc, CL.N_CFLAG), np.int8),
     }
     return pairs, rows
 
@@ -230,6 +210,16 @@ def put_contact_rows(solver, pairs: np.ndarray, rows: dict, grow: Callable[[int]
         grow(nc)
     for name, a in rows.items():
         getattr(solver.buf, name)[:nc] = a
+
+
+# --------------------------------------------------------------------------- energy
+def close_ledger(terms: dict, residual: float) -> dict:
+    """Add ``residual`` (J/m) and ``relative_residual`` (the residual over the largest term)
+    to the energy ledger ``terms`` and return it."""
+    scale = max(abs(v) for v in terms.values()) or 1.0
+    terms["residual"] = residual
+    terms["relative_residual"] = residual / scale
+    return terms
 
 
 # --------------------------------------------------------------------------- bolts

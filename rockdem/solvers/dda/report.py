@@ -15,7 +15,7 @@ import numpy as np
 
 from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.geometry.blocks import FREE
-from rockdem.solvers.common import bolt_force_table, contact_arrays
+from rockdem.solvers.common import bolt_force_table, close_ledger, contact_arrays
 from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import interactions as W
 from rockdem.solvers.dda import setup as U
@@ -152,10 +152,7 @@ class DdaReport:
             - terms["initial_elastic"]
         )
         residual += self._interaction_terms(terms)
-        scale = max(abs(v) for v in terms.values()) or 1.0
-        terms["residual"] = residual
-        terms["relative_residual"] = residual / scale
-        return terms
+        return close_ledger(terms, residual)
 
     def _interaction_terms(self, terms: dict) -> float:
         """Water and bolt terms of the ledger (added to ``terms``); their share of the residual.
