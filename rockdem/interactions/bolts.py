@@ -72,6 +72,57 @@ def axial_return_mapping(t0, ka, ny, stretch, dp):
 
 
 @njit(cache=True)
+def bolt_kinematics(par, i, ax, ay, bx, by):
+    """Axis and shear displacement of bolt i with its anchors at A = (ax, ay), B = (bx, by)
+    (world, m); shared by the DEM and DDA bolts (each moves the anchors with its blocks).
+
+    Returns
+    -------
+    (ell, ex, ey, sx, sy)
+        Length ℓ = |B − A| (m), unit axis e (0 when both anchors are at one point: the blocks
+        have crushed the bolt) and the shear displacement s = u − (u·e0) e0 across the initial
+        axis e0, u = (B − B0) − (A − A0) (m).
+    """
+    dx = bx - ax
+    dy = by - ay
+    ell = math.sqrt(dx * dx + dy * dy)
+    if ell > 0.0:
+        ex = dx / ell
+        ey = dy / ell
+    else:
+        ex = 0.0
+        ey = 0.0
+    ux = (bx - par[i, BP_B0X]) - (ax - par[i, BP_A0X])
+    uy = (by - par[i, BP_B0Y]) - (ay - par[i, BP_A0Y])
+    e0x = par[i, BP_E0X]
+    e0y = par[i, BP_E0Y]
+    along = ux * e0x + uy * e0y
+    return ell, ex, ey, ux - along * e0x, uy - along * e0y
+
+
+@njit(cache=True)
+def bolt_response(par, i, ell, ex, ey, sx, sy, dp):
+    """Forces and energies of bolt i at length ℓ with shear displacement s (from
+    :func:`bolt_kinematics`) and committed plastic elongation δp (m); shared by DEM and DDA.
+
+    Returns
+    -------
+    (n, dp_new, dw, shear, elastic)
+        Axial force N (N/m, tension > 0) after the return mapping and the new δp (m), the
+        plastic work of this update N_y |Δδp| (J/m), the signed shear force k_s (s × e)
+        (N/m, e turned by −90°) and the elastic energy N²/(2 k_a) + ½ k_s |s|² (J/m).
+    """
+    ka = par[i, BP_KA]
+    ks = par[i, BP_KS]
+    ny = par[i, BP_YIELD]
+    n, dp_new = axial_return_mapping(par[i, BP_T0], ka, ny, ell - par[i, BP_L0], dp)
+    dw = ny * abs(dp_new - dp) if dp_new != dp else 0.0
+    shear = ks * (sx * ey - sy * ex)
+    elastic = 0.5 * n * n / ka + 0.5 * ks * (sx * sx + sy * sy)
+    return n, dp_new, dw, shear, elastic
+
+
+@njit(cache=True)
 def bolt_loads(step, pos, bolt_blocks, par, state, frc):
     """Add the bolt forces and moments to ``frc``; return (elastic energy, plastic work) (J/m).
 
@@ -108,33 +159,13 @@ def bolt_loads(step, pos, bolt_blocks, par, state, frc):
         ay = pos[a, 1] + ray
         bx = pos[b, 0] + rbx
         by = pos[b, 1] + rby
-        dx = bx - ax
-        dy = by - ay
-        ell = math.sqrt(dx * dx + dy * dy)
-        if ell > 0.0:
-            ex = dx / ell
-            ey = dy / ell
-        else:  # both anchors at one point (the blocks have crushed the bolt): no axis
-            ex = 0.0
-            ey = 0.0
-        ka = par[i, BP_KA]
-        ny = par[i, BP_YIELD]
-        t0 = par[i, BP_T0]
-        dp = state[i, BS_DP]
-        stretch = ell - par[i, BP_L0]
-        n, dp_new = axial_return_mapping(t0, ka, ny, stretch, dp)
-        w = state[i, BS_W] + ny * abs(dp_new - dp) if dp_new != dp else state[i, BS_W]
+        ell, ex, ey, sx, sy = bolt_kinematics(par, i, ax, ay, bx, by)
+        n, dp_new, dw, shear, e = bolt_response(par, i, ell, ex, ey, sx, sy, state[i, BS_DP])
+        # The new plastic state is a trial until the next step (module doc: undo).
+        w = state[i, BS_W] + dw
         state[i, BS_DP_TRIAL] = dp_new
         state[i, BS_W_TRIAL] = w
         state[i, BS_STEP] = step
-        # Shear across the initial axis.
-        ux = (bx - par[i, BP_B0X]) - (ax - par[i, BP_A0X])
-        uy = (by - par[i, BP_B0Y]) - (ay - par[i, BP_A0Y])
-        e0x = par[i, BP_E0X]
-        e0y = par[i, BP_E0Y]
-        along = ux * e0x + uy * e0y
-        sx = ux - along * e0x
-        sy = uy - along * e0y
         ks = par[i, BP_KS]
         fbx = -n * ex - ks * sx
         fby = -n * ey - ks * sy
@@ -145,8 +176,8 @@ def bolt_loads(step, pos, bolt_blocks, par, state, frc):
         frc[a, 1] -= fby
         frc[a, 2] -= rax * fby - ray * fbx
         state[i, BS_N] = n
-        state[i, BS_S] = ks * (sx * ey - sy * ex)  # signed shear force (N/m), e turned by −90°
-        elastic += 0.5 * n * n / ka + 0.5 * ks * (sx * sx + sy * sy)
+        state[i, BS_S] = shear
+        elastic += e
         plastic += w
     return elastic, plastic
 

@@ -65,31 +65,43 @@ def surface_height(xs, zs, x):
 
 
 @njit(cache=True)
-def _wet_part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy):
-    """Load of a straight part (ax, ay)–(bx, by) with linear head ha, hb >= 0.
+def part_resultant(gamma, ax, ay, bx, by, ha, hb, nx, ny):
+    """Resultant of the trapezoidal load on a straight part (ax, ay)–(bx, by) with linear head
+    ha, hb >= 0 (m) and outward normal (nx, ny): shared by the DEM and DDA water loads.
 
-    Returns (fx, fy, m, phi): force (N/m), moment about (cx, cy) (N·m/m) and potential (J/m).
+    Returns
+    -------
+    (loaded, length, px, py, fx, fy)
+        ``loaded`` False for a part of zero length or head (nothing else is then meaningful);
+        the part's length (m), its centre of pressure P (m, at the fraction
+        (ha + 2 hb) / (3 (ha + hb)) from the first end) and the force −R n (N/m),
+        R = γw l (ha + hb) / 2.
     """
     lx = bx - ax
     ly = by - ay
     length = math.sqrt(lx * lx + ly * ly)
     hsum = ha + hb
     if length == 0.0 or hsum <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
+        return False, length, 0.0, 0.0, 0.0, 0.0
     resultant = gamma * length * 0.5 * hsum
     xi = (ha + 2.0 * hb) / (3.0 * hsum)
     px = ax + xi * lx
     py = ay + xi * ly
-    fx = -resultant * nx
-    fy = -resultant * ny
-    m = (px - cx) * fy - (py - cy) * fx
-    phi = -0.5 * gamma * ny * length * (ha * ha + ha * hb + hb * hb) / 3.0
-    return fx, fy, m, phi
+    return True, length, px, py, -resultant * nx, -resultant * ny
 
 
 @njit(cache=True)
-def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy):
-    """Load of the edge between parameters sa < sb, where z_w is linear (no kink inside)."""
+def wet_span(xs, zs, x0, y0, dx, dy, sa, sb):
+    """The wet part of the edge (x0, y0) + s (dx, dy), sa <= s <= sb, where z_w is linear
+    (no kink of the polyline inside): shared by the DEM and DDA water loads.
+
+    Returns
+    -------
+    (wet, ax, ay, bx, by, ha, hb)
+        ``wet`` False when the span is dry (head <= 0 at both ends); else the wet part's ends
+        (m) and heads (m, >= 0): the whole span, or the side where the head is positive up to
+        the point where it changes sign.
+    """
     ax = x0 + sa * dx
     ay = y0 + sa * dy
     bx = x0 + sb * dx
@@ -97,16 +109,31 @@ def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy):
     ha = surface_height(xs, zs, ax) - ay
     hb = surface_height(xs, zs, bx) - by
     if ha <= 0.0 and hb <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
+        return False, ax, ay, bx, by, ha, hb
     if ha >= 0.0 and hb >= 0.0:
-        return _wet_part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy)
-    # The head changes sign at w in (0, 1): load only the wet side.
+        return True, ax, ay, bx, by, ha, hb
+    # The head changes sign at w in (0, 1): only the wet side is loaded.
     w = ha / (ha - hb)
     mx = ax + w * (bx - ax)
     my = ay + w * (by - ay)
     if ha > 0.0:
-        return _wet_part(gamma, ax, ay, mx, my, ha, 0.0, nx, ny, cx, cy)
-    return _wet_part(gamma, mx, my, bx, by, 0.0, hb, nx, ny, cx, cy)
+        return True, ax, ay, mx, my, ha, 0.0
+    return True, mx, my, bx, by, 0.0, hb
+
+
+@njit(cache=True)
+def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy):
+    """Load of the edge between parameters sa < sb (no kink inside): (fx, fy, m, phi) — force
+    (N/m), moment about (cx, cy) (N·m/m) and potential (J/m) of its wet part."""
+    wet, ax, ay, bx, by, ha, hb = wet_span(xs, zs, x0, y0, dx, dy, sa, sb)
+    if not wet:
+        return 0.0, 0.0, 0.0, 0.0
+    loaded, length, px, py, fx, fy = part_resultant(gamma, ax, ay, bx, by, ha, hb, nx, ny)
+    if not loaded:
+        return 0.0, 0.0, 0.0, 0.0
+    m = (px - cx) * fy - (py - cy) * fx
+    phi = -0.5 * gamma * ny * length * (ha * ha + ha * hb + hb * hb) / 3.0
+    return fx, fy, m, phi
 
 
 @njit(cache=True)

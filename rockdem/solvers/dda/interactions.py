@@ -58,24 +58,19 @@ from numba import njit
 
 from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.interactions.bolts import (
-    BP_A0X,
-    BP_A0Y,
     BP_AX,
     BP_AY,
-    BP_B0X,
-    BP_B0Y,
     BP_BX,
     BP_BY,
     BP_E0X,
     BP_E0Y,
     BP_KA,
     BP_KS,
-    BP_L0,
-    BP_T0,
     BP_YIELD,
-    axial_return_mapping,
+    bolt_kinematics,
+    bolt_response,
 )
-from rockdem.interactions.water import surface_height
+from rockdem.interactions.water import part_resultant, wet_span
 from rockdem.solvers.dda import blocks as B
 
 # Columns of the DDA bolt state ``bolt_state`` (n_bolts, N_BOLT).
@@ -85,42 +80,18 @@ N_BOLT = 4
 
 # --------------------------------------------------------------------------- water
 @njit(cache=True)
-def _part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy, row, out):
-    """Add Tᵀ(P) f of the trapezoidal part (ax, ay)–(bx, by), heads ha, hb ≥ 0, to ``out``."""
-    lx = bx - ax
-    ly = by - ay
-    length = math.sqrt(lx * lx + ly * ly)
-    hsum = ha + hb
-    if length == 0.0 or hsum <= 0.0:
+def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy, row, out):
+    """Add Tᵀ(P) f of the wet part of the edge between parameters sa < sb (z_w linear there)
+    to ``out`` (the part and its resultant f at P: rockdem.interactions.water)."""
+    wet, ax, ay, bx, by, ha, hb = wet_span(xs, zs, x0, y0, dx, dy, sa, sb)
+    if not wet:
         return
-    resultant = gamma * length * 0.5 * hsum
-    xi = (ha + 2.0 * hb) / (3.0 * hsum)
-    B.t_row(ax + xi * lx - cx, ay + xi * ly - cy, -resultant * nx, -resultant * ny, row)
+    loaded, _length, px, py, fx, fy = part_resultant(gamma, ax, ay, bx, by, ha, hb, nx, ny)
+    if not loaded:
+        return
+    B.t_row(px - cx, py - cy, fx, fy, row)
     for i in range(6):
         out[i] += row[i]
-
-
-@njit(cache=True)
-def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy, row, out):
-    """Load of the edge between parameters sa < sb (z_w linear there): wet side only."""
-    ax = x0 + sa * dx
-    ay = y0 + sa * dy
-    bx = x0 + sb * dx
-    by = y0 + sb * dy
-    ha = surface_height(xs, zs, ax) - ay
-    hb = surface_height(xs, zs, bx) - by
-    if ha <= 0.0 and hb <= 0.0:
-        return
-    if ha >= 0.0 and hb >= 0.0:
-        _part(gamma, ax, ay, bx, by, ha, hb, nx, ny, cx, cy, row, out)
-        return
-    w = ha / (ha - hb)
-    mx = ax + w * (bx - ax)
-    my = ay + w * (by - ay)
-    if ha > 0.0:
-        _part(gamma, ax, ay, mx, my, ha, 0.0, nx, ny, cx, cy, row, out)
-    else:
-        _part(gamma, mx, my, bx, by, 0.0, hb, nx, ny, cx, cy, row, out)
 
 
 @njit(cache=True)
@@ -201,22 +172,16 @@ def _anchor(bs, b, bx, by):
 
 @njit(cache=True)
 def _bolt_geometry(bs, bolt_blocks, par, i):
-    """(XA, YA, XB, YB, dx, dy, ℓ, sx, sy) of bolt i in the current configuration."""
+    """(XA, YA, XB, YB, ℓ, ex, ey, sx, sy) of bolt i in the current configuration: the anchor
+    offsets from their centroids (moved with F) and rockdem.interactions.bolts's kinematics."""
     a = bolt_blocks[i, 0]
     b = bolt_blocks[i, 1]
     xa, ya = _anchor(bs, a, par[i, BP_AX], par[i, BP_AY])
     xb, yb = _anchor(bs, b, par[i, BP_BX], par[i, BP_BY])
-    ax = bs[a, B.BS_X] + xa
-    ay = bs[a, B.BS_Y] + ya
-    bx = bs[b, B.BS_X] + xb
-    by = bs[b, B.BS_Y] + yb
-    dx = bx - ax
-    dy = by - ay
-    ell = math.sqrt(dx * dx + dy * dy)
-    ux = (bx - par[i, BP_B0X]) - (ax - par[i, BP_A0X])
-    uy = (by - par[i, BP_B0Y]) - (ay - par[i, BP_A0Y])
-    along = ux * par[i, BP_E0X] + uy * par[i, BP_E0Y]
-    return xa, ya, xb, yb, dx, dy, ell, ux - along * par[i, BP_E0X], uy - along * par[i, BP_E0Y]
+    ell, ex, ey, sx, sy = bolt_kinematics(
+        par, i, bs[a, B.BS_X] + xa, bs[a, B.BS_Y] + ya, bs[b, B.BS_X] + xb, bs[b, B.BS_Y] + yb
+    )
+    return xa, ya, xb, yb, ell, ex, ey, sx, sy
 
 
 # Columns of the per-step bolt terms ``bg`` (n_bolts, N_BG): anchor offsets from their
@@ -242,9 +207,7 @@ def bolt_terms(bs, uidx, bolt_blocks, par, bolt_state, bg, bu):
         Unknown index of ends a and b (−1: fixed).
     """
     for i in range(bolt_blocks.shape[0]):
-        xa, ya, xb, yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
-        ex = dx / ell if ell > 0.0 else 0.0
-        ey = dy / ell if ell > 0.0 else 0.0
+        xa, ya, xb, yb, _ell, ex, ey, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
         n0 = bolt_state[i, BT_N]
         ks = par[i, BP_KS]
         ka = par[i, BP_KA]
@@ -355,21 +318,13 @@ def bolt_commit(bs, bolt_blocks, par, bolt_state):
     elastic = 0.0
     plastic = 0.0
     for i in range(bolt_blocks.shape[0]):
-        _xa, _ya, _xb, _yb, dx, dy, ell, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
-        ka = par[i, BP_KA]
-        ks = par[i, BP_KS]
-        ny = par[i, BP_YIELD]
-        t0 = par[i, BP_T0]
-        dp = bolt_state[i, BT_DP]
-        stretch = ell - par[i, BP_L0]
-        n, dp_new = axial_return_mapping(t0, ka, ny, stretch, dp)
-        bolt_state[i, BT_W] += ny * abs(dp_new - dp) if dp_new != dp else 0.0
+        _xa, _ya, _xb, _yb, ell, ex, ey, sx, sy = _bolt_geometry(bs, bolt_blocks, par, i)
+        n, dp_new, dw, shear, e = bolt_response(par, i, ell, ex, ey, sx, sy, bolt_state[i, BT_DP])
+        bolt_state[i, BT_W] += dw
         bolt_state[i, BT_DP] = dp_new
         bolt_state[i, BT_N] = n
-        ex = dx / ell if ell > 0.0 else 0.0
-        ey = dy / ell if ell > 0.0 else 0.0
-        bolt_state[i, BT_S] = ks * (sx * ey - sy * ex)
-        elastic += 0.5 * n * n / ka + 0.5 * ks * (sx * sx + sy * sy)
+        bolt_state[i, BT_S] = shear
+        elastic += e
         plastic += bolt_state[i, BT_W]
     return elastic, plastic
 
