@@ -16,9 +16,8 @@ thickness; angles in degrees in scene files.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
 from rockdem._jit_cache import configure_jit_cache  # noqa: E402
+from rockdem.core.version import __version__  # noqa: E402, F401
 
 configure_jit_cache()
 

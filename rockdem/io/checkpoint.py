@@ -53,8 +53,8 @@ from typing import Any
 
 import numpy as np
 
-from rockdem import __version__
 from rockdem.core.errors import RockdemError, SceneError
+from rockdem.core.version import __version__
 from rockdem.io.atomic import _fsync_dir, atomic_savez
 from rockdem.io.results import (
     _CHUNK_ROWS,

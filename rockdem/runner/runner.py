@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rockdem import __version__
 from rockdem.core.codes import FIXED, FREE
 from rockdem.core.errors import OutputError, OutputWarning, RockdemError, RunInterrupted, SceneError
+from rockdem.core.version import __version__
 from rockdem.model.loading import load_sources
 from rockdem.model.model import build_model
 from rockdem.runner.results import HISTORY_COLUMNS_2D, History, Result

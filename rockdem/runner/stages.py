@@ -134,7 +134,7 @@ def stage_scene(scene: Scene, k: int) -> Scene:
 
 def stage_fingerprint(scene: Scene, k: int) -> tuple[str, str]:
     """Checkpoint fingerprint of stage ``k``: the scene without stages plus stages 0 … k."""
-    from rockdem import __version__
+    from rockdem.core.version import __version__
     from rockdem.io.checkpoint import _canonical, scene_fingerprint
 
     _, text = scene_fingerprint(scene)
@@ -673,7 +673,7 @@ def run_stages(
         Invalid scene or stage; with ``resume``, no checkpoint of the first stage, or a
         checkpoint of another scene (naming the stage and key that changed).
     """
-    from rockdem import __version__
+    from rockdem.core.version import __version__
     from rockdem.io.checkpoint import CHECKPOINT_FILE
     from rockdem.runner.runner import run as run_one
 
