@@ -32,6 +32,7 @@ from test_bolts import (  # noqa: E402
     incline_scene,
     slab_displacement,
 )
+from test_dda_water import run_and_restore  # noqa: E402
 
 import rockdem  # noqa: E402
 from rockdem.fos import factor_of_safety  # noqa: E402
@@ -105,13 +106,7 @@ def test_soft_elastic_bolt_static_equilibrium_force():
 
 def test_checkpoint_restore_is_bit_identical_with_a_bolt():
     sc = dda_incline([bolt(5000.0)], duration=0.1)
-    a = DdaSolver(build_model(sc))
-    a.advance(0.04)
-    state = a.checkpoint_state()
-    a.advance(0.1)
-    b = DdaSolver(build_model(sc))
-    b.restore_state(state)
-    b.advance(0.1)
+    a, b = run_and_restore(sc, 0.04, 0.1)
     assert np.array_equal(a.bs, b.bs) and np.array_equal(a.bolt_state, b.bolt_state)
 
 

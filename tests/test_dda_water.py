@@ -188,15 +188,22 @@ def test_bobbing_block_keeps_the_ledger_closed(omega):
     assert math.isclose(e["water_work"], -d_phi, rel_tol=0.02, abs_tol=1e-3 * abs(d_phi))
 
 
-def test_checkpoint_restore_is_bit_identical_with_water():
-    sc = wet_v2(friction=20.0, cohesion=0.0, duration=0.1, k01=1.0)
+def run_and_restore(sc, t_mid, t_end):
+    """(a, b): a DDA run of ``sc`` to ``t_end`` checkpointed at ``t_mid``, and a fresh solver
+    restored from that checkpoint and run to ``t_end`` (also used by test_dda_bolts)."""
     a = DdaSolver(build_model(sc))
-    a.advance(0.04)
+    a.advance(t_mid)
     state = a.checkpoint_state()
-    a.advance(0.1)
+    a.advance(t_end)
     b = DdaSolver(build_model(sc))
     b.restore_state(state)
-    b.advance(0.1)
+    b.advance(t_end)
+    return a, b
+
+
+def test_checkpoint_restore_is_bit_identical_with_water():
+    sc = wet_v2(friction=20.0, cohesion=0.0, duration=0.1, k01=1.0)
+    a, b = run_and_restore(sc, 0.04, 0.1)
     assert np.array_equal(a.bs, b.bs) and np.array_equal(a.acc, b.acc)
 
 

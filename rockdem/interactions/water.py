@@ -137,6 +137,35 @@ def _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy):
 
 
 @njit(cache=True)
+def edge_frame(x0, y0, x1, y1):
+    """(dx, dy, length, nx, ny) of the edge (x0, y0) → (x1, y1) of a counter-clockwise outline:
+    its direction (m), length (m) and outward unit normal (dy, −dx) / length (0 for a
+    zero-length edge, which carries no load). Shared by the DEM and DDA water loads."""
+    dx = x1 - x0
+    dy = y1 - y0
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return dx, dy, length, 0.0, 0.0
+    return dx, dy, length, dy / length, -dx / length
+
+
+@njit(cache=True)
+def next_kink(xs, x0, dx, sa, i):
+    """End of the next span of the edge x0 + s dx that starts at parameter ``sa``: the next
+    kink of the polyline (xs) strictly inside (sa, 1), visiting the kinks in the order the edge
+    runs through them from the ``i``-th on; 1.0 (the edge's end) when none is left. Returns
+    (index to continue from, span end). Shared by the DEM and DDA water loads."""
+    n = xs.shape[0]
+    if dx != 0.0:
+        for j in range(i, n):
+            k = j if dx > 0.0 else n - 1 - j
+            s = (xs[k] - x0) / dx
+            if sa < s < 1.0:
+                return j + 1, s
+    return n, 1.0
+
+
+@njit(cache=True)
 def edge_water(gamma, xs, zs, x0, y0, x1, y1, cx, cy):
     """Water load on the edge (x0, y0) → (x1, y1) of a counter-clockwise outline.
 
@@ -155,33 +184,23 @@ def edge_water(gamma, xs, zs, x0, y0, x1, y1, cx, cy):
     -------
     (fx, fy, m, phi) : force (N/m), moment (N·m/m), potential contribution (J/m).
     """
-    dx = x1 - x0
-    dy = y1 - y0
-    length = math.sqrt(dx * dx + dy * dy)
-    if length == 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    nx = dy / length
-    ny = -dx / length
+    dx, dy, length, nx, ny = edge_frame(x0, y0, x1, y1)
     fx = 0.0
     fy = 0.0
     m = 0.0
     phi = 0.0
-    sa = 0.0
-    n = xs.shape[0]
-    if dx != 0.0:
-        # Split at the polyline's kinks, visited in the order the edge runs through them.
-        for i in range(n):
-            k = i if dx > 0.0 else n - 1 - i
-            s = (xs[k] - x0) / dx
-            if sa < s < 1.0:
-                a, b, c, d = _span(gamma, xs, zs, x0, y0, dx, dy, sa, s, nx, ny, cx, cy)
-                fx += a
-                fy += b
-                m += c
-                phi += d
-                sa = s
-    a, b, c, d = _span(gamma, xs, zs, x0, y0, dx, dy, sa, 1.0, nx, ny, cx, cy)
-    return fx + a, fy + b, m + c, phi + d
+    if length == 0.0:
+        return fx, fy, m, phi
+    sa, i = 0.0, 0
+    while sa < 1.0:
+        i, sb = next_kink(xs, x0, dx, sa, i)
+        a, b, c, d = _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy)
+        fx += a
+        fy += b
+        m += c
+        phi += d
+        sa = sb
+    return fx, fy, m, phi
 
 
 @njit(cache=True)

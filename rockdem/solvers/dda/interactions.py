@@ -51,8 +51,6 @@ Bonds (``[[mesh]]`` + ``[[bond]]``, :mod:`rockdem.interactions.bonds`)
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -70,7 +68,7 @@ from rockdem.interactions.bolts import (
     bolt_kinematics,
     bolt_response,
 )
-from rockdem.interactions.water import part_resultant, wet_span
+from rockdem.interactions.water import edge_frame, next_kink, part_resultant, wet_span
 from rockdem.solvers.dda import blocks as B
 
 # Columns of the DDA bolt state ``bolt_state`` (n_bolts, N_BOLT).
@@ -99,23 +97,14 @@ def edge_terms(gamma, xs, zs, x0, y0, x1, y1, cx, cy, row, out):
     """Add the generalised water load (6,) of edge (x0, y0) → (x1, y1) of a counter-clockwise
     outline (block on the left; outward normal (dy, −dx)/l) about centroid (cx, cy) to ``out``.
     ``row`` (6,) is scratch."""
-    dx = x1 - x0
-    dy = y1 - y0
-    length = math.sqrt(dx * dx + dy * dy)
+    dx, dy, length, nx, ny = edge_frame(x0, y0, x1, y1)
     if length == 0.0:
         return
-    nx = dy / length
-    ny = -dx / length
-    sa = 0.0
-    n = xs.shape[0]
-    if dx != 0.0:
-        for i in range(n):
-            k = i if dx > 0.0 else n - 1 - i
-            s = (xs[k] - x0) / dx
-            if sa < s < 1.0:
-                _span(gamma, xs, zs, x0, y0, dx, dy, sa, s, nx, ny, cx, cy, row, out)
-                sa = s
-    _span(gamma, xs, zs, x0, y0, dx, dy, sa, 1.0, nx, ny, cx, cy, row, out)
+    sa, i = 0.0, 0
+    while sa < 1.0:
+        i, sb = next_kink(xs, x0, dx, sa, i)
+        _span(gamma, xs, zs, x0, y0, dx, dy, sa, sb, nx, ny, cx, cy, row, out)
+        sa = sb
 
 
 @njit(cache=True)
