@@ -48,7 +48,7 @@ from rockdem.io.checkpoint import (  # noqa: E402
     write_checkpoint,
 )
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.scene.scene import DEFAULT_CHECKPOINT_SECONDS  # noqa: E402
+from rockdem.scene import DEFAULT_CHECKPOINT_SECONDS  # noqa: E402
 from rockdem.solvers.dem import kernels as K  # noqa: E402
 from rockdem.solvers.dem.driver import DemSolver  # noqa: E402
 

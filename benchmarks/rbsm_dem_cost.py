@@ -28,7 +28,7 @@ import numpy as np
 
 import rockdem
 from rockdem.model.model import build_model
-from rockdem.scene.scene import Bond, Mesh
+from rockdem.scene import Bond, Mesh
 from rockdem.solvers.dem.driver import DemSolver
 from rockdem.solvers.rbsm import kernels as RK
 

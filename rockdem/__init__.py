@@ -23,7 +23,7 @@ from rockdem._jit_cache import configure_jit_cache  # noqa: E402
 configure_jit_cache()
 
 from rockdem.core.errors import RockdemError, SceneError, SolverError, UnstableRunError  # noqa: E402
-from rockdem.scene.scene import (  # noqa: E402
+from rockdem.scene import (  # noqa: E402
     Block,
     Bolt,
     Contact,
@@ -38,10 +38,11 @@ from rockdem.scene.scene import (  # noqa: E402
     SceneInfo,
     Seismic,
     Solver,
+    Stage,
     Water,
+    load_scene,
+    scene_from_dict,
 )
-from rockdem.scene.stages import Stage  # noqa: E402
-from rockdem.scene.toml import load_scene, scene_from_dict  # noqa: E402
 
 
 def run(scene, out=None, progress=None, resume=False, allow_large=False, overwrite=False):

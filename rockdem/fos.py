@@ -69,7 +69,7 @@ from pathlib import Path
 import numpy as np
 
 from rockdem.core.errors import RockdemError
-from rockdem.scene.scene import Damping, Scene
+from rockdem.scene import Damping, Scene
 
 #: Parameters divided by F (``tan`` ones through tan φ), per joint law.
 REDUCED_PARAMS = {
@@ -532,7 +532,7 @@ def factor_of_safety(
         Invalid scene, no gravity, unknown joint, a law that cannot be reduced, bad settings.
     """
     from rockdem.model.model import build_model
-    from rockdem.scene.toml import load_scene
+    from rockdem.scene import load_scene
 
     w0 = wallclock.perf_counter()
     if not isinstance(scene, Scene):

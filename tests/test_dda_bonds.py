@@ -25,7 +25,7 @@ import rbsm_common as C  # noqa: E402
 
 import rockdem  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.scene.scene import Bond, Mesh  # noqa: E402
+from rockdem.scene import Bond, Mesh  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 from rockdem.solvers.dda.setup import BONDED_CELL_STIFFENING  # noqa: E402
 from rockdem.solvers.rbsm import kernels as RK  # noqa: E402

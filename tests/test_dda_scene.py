@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from dda_common import block, incline_blocks, rect, scene  # noqa: E402
 
 import rockdem  # noqa: E402
-from rockdem.scene.scene import SOLVER_METHODS  # noqa: E402
+from rockdem.scene import SOLVER_METHODS  # noqa: E402
 from rockdem.scene.toml import scene_from_dict  # noqa: E402
 from rockdem.solvers import SOLVERS  # noqa: E402
 

@@ -15,7 +15,7 @@ import rockdem
 from rockdem.core.errors import SceneError
 from rockdem.interactions.bonds import kawai_moduli
 from rockdem.model.model import build_model
-from rockdem.scene.scene import Bond, Load, Mesh
+from rockdem.scene import Bond, Load, Mesh
 from rockdem.solvers.rbsm import kernels as RK
 from rockdem.solvers.rbsm.driver import COLLAPSE, RbsmSolver, failure_index, first_crossing
 

@@ -18,7 +18,7 @@ import pytest
 import rockdem
 from rockdem.core.errors import SceneError
 from rockdem.model.model import build_model
-from rockdem.scene.scene import Bond, Mesh
+from rockdem.scene import Bond, Mesh
 from rockdem.solvers.accuracy import assess
 from rockdem.solvers.dem.driver import DemSolver
 from rockdem.solvers.dem.kernels import EQUILIBRIUM

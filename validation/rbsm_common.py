@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 import rockdem
-from rockdem.scene.scene import Bond, Load, Mesh
+from rockdem.scene import Bond, Load, Mesh
 
 ROCK = "rock"
 STEEL = "steel"  # no 'young': rigid platens and clamps

@@ -90,12 +90,12 @@ def v2_scene(variant: str):
     """
     sc = rockdem.load_scene(CASES / "v2_planar_slide.toml")
     if "water" in variant:
-        from rockdem.scene.scene import Water
+        from rockdem.scene import Water
 
         x_crack = 30.0 / math.tan(math.radians(60.0)) + 9.0
         sc.water = Water(surface=[[0.0, 0.0], [x_crack, 30.0]], unit_weight=9810.0)
     if "bolt" in variant:
-        from rockdem.scene.scene import Bolt
+        from rockdem.scene import Bolt
 
         a30, a36 = math.radians(30.0), math.radians(36.0)
         n = np.array([-math.sin(a30), math.cos(a30)])  # plane normal, into the block

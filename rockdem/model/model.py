@@ -27,7 +27,7 @@ from rockdem.geometry.blocks import (
 from rockdem.geometry.cutting import cut_domain, jointset_lines
 from rockdem.geometry.polygon import NO_JOINT, clean_polygon
 from rockdem.laws import PARAM_WIDTH, get_law
-from rockdem.scene.scene import Scene, with_source
+from rockdem.scene import Scene, with_source
 
 
 @dataclass

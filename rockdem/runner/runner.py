@@ -43,7 +43,7 @@ from rockdem.core.errors import OutputError, OutputWarning, RockdemError, RunInt
 from rockdem.model.loading import load_sources
 from rockdem.model.model import build_model
 from rockdem.runner.results import HISTORY_COLUMNS_2D, History, Result
-from rockdem.scene.scene import Scene
+from rockdem.scene import Scene
 from rockdem.solvers import make_solver
 from rockdem.solvers.accuracy import assess as assess_accuracy
 from rockdem.solvers.dem import kernels as K
@@ -525,7 +525,7 @@ def _run(
 
     wall0 = wallclock.perf_counter()
     from rockdem.model.limits import check_blocks, check_steps
-    from rockdem.scene.scene import with_source
+    from rockdem.scene import with_source
 
     try:
         check_blocks(scene, allow_large)

@@ -66,8 +66,7 @@ from rockdem.core.layout import (
 from rockdem.geometry.blocks import DRIVEN, FIXED, FREE, Blocks
 from rockdem.interactions.bolts import N_BP
 from rockdem.runner.results import Result
-from rockdem.scene.scene import Damping, Scene, with_source
-from rockdem.scene.stages import EQUILIBRIUM_DAMPING, Stage, folder_name
+from rockdem.scene import EQUILIBRIUM_DAMPING, Damping, Scene, Stage, folder_name, with_source
 from rockdem.solvers.dem import kernels as K
 from rockdem.solvers.dem.driver import DemSolver
 

@@ -1,3 +1,93 @@
-"""The scene: what a user declares, as validated dataclasses (:mod:`rockdem.scene.scene`), the
-``[[stage]]`` tables (:mod:`rockdem.scene.stages`) and the TOML reader and writer
-(:mod:`rockdem.scene.toml`)."""
+"""The scene: what a user declares, as validated dataclasses, one module per section.
+
+* :mod:`~rockdem.scene.scene` — :class:`Scene` (the whole model), ``[scene]`` and the
+  cross-checks between tables;
+* :mod:`~rockdem.scene.materials`, :mod:`~rockdem.scene.joints`, :mod:`~rockdem.scene.blocks`,
+  :mod:`~rockdem.scene.mesh`, :mod:`~rockdem.scene.loads`, :mod:`~rockdem.scene.solver`,
+  :mod:`~rockdem.scene.output` — one module per section of the file;
+* :mod:`~rockdem.scene.stages` — the ``[[stage]]`` tables of a staged analysis;
+* :mod:`~rockdem.scene.schema` — the field tables and the one checker the sections share,
+  :mod:`~rockdem.scene.checks` — the value checks behind them;
+* :mod:`~rockdem.scene.toml` — the strict TOML reader.
+"""
+
+from rockdem.scene.blocks import Block, Domain, Motion
+from rockdem.scene.checks import with_source
+from rockdem.scene.joints import Joint, JointSet
+from rockdem.scene.loads import Bolt, Load, Seismic, Water
+from rockdem.scene.materials import DENSITY_RANGE, YOUNG_RANGE, Material
+from rockdem.scene.mesh import BOND_LAWS, BOND_PLANES, MESH_CELLS, Bond, Mesh
+from rockdem.scene.output import (
+    DEFAULT_CHECKPOINT_SECONDS,
+    MAX_FRAMES,
+    MAX_HISTORY_RECORDS,
+    Checkpoints,
+    Output,
+)
+from rockdem.scene.scene import MAX_GRAVITY, MAX_JOINTSET_LINES, Scene, SceneInfo
+from rockdem.scene.solver import (
+    DDA_CG_PRECONDITIONERS,
+    DDA_FIXED_BLOCKS,
+    DDA_LINEAR_SOLVERS,
+    DDA_MAX_PENALTY,
+    DDA_PLANES,
+    DURATION_RANGE,
+    MAX_DT_STEPS,
+    SOLVER_METHODS,
+    SOLVER_MODES,
+    START_CHOICES,
+    Contact,
+    Damping,
+    Solver,
+)
+from rockdem.scene.stages import EQUILIBRIUM_DAMPING, STAGE_SOLVES, Stage, folder_name
+from rockdem.scene.toml import load_scene, scene_from_dict
+
+__all__ = [
+    "BOND_LAWS",
+    "BOND_PLANES",
+    "DDA_CG_PRECONDITIONERS",
+    "DDA_FIXED_BLOCKS",
+    "DDA_LINEAR_SOLVERS",
+    "DDA_MAX_PENALTY",
+    "DDA_PLANES",
+    "DEFAULT_CHECKPOINT_SECONDS",
+    "DENSITY_RANGE",
+    "DURATION_RANGE",
+    "EQUILIBRIUM_DAMPING",
+    "MAX_DT_STEPS",
+    "MAX_FRAMES",
+    "MAX_GRAVITY",
+    "MAX_HISTORY_RECORDS",
+    "MAX_JOINTSET_LINES",
+    "MESH_CELLS",
+    "SOLVER_METHODS",
+    "SOLVER_MODES",
+    "STAGE_SOLVES",
+    "START_CHOICES",
+    "YOUNG_RANGE",
+    "Block",
+    "Bolt",
+    "Bond",
+    "Checkpoints",
+    "Contact",
+    "Damping",
+    "Domain",
+    "Joint",
+    "JointSet",
+    "Load",
+    "Material",
+    "Mesh",
+    "Motion",
+    "Output",
+    "Scene",
+    "SceneInfo",
+    "Seismic",
+    "Solver",
+    "Stage",
+    "Water",
+    "folder_name",
+    "load_scene",
+    "scene_from_dict",
+    "with_source",
+]

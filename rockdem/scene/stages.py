@@ -29,11 +29,26 @@ blocks (``remove`` patterns, motion and bolt blocks) are checked when the stage'
 
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass, field
 
 from rockdem.core.errors import SceneError
+from rockdem.core.methods import methods_with
+from rockdem.scene.blocks import Motion
+from rockdem.scene.checks import (
+    _from_table,
+    _name,
+    _none_or_table,
+    _number,
+    _sequence,
+    _show,
+    _unique,
+    _unknown_key,
+)
+from rockdem.scene.joints import Joint
+from rockdem.scene.loads import Bolt, Seismic, Water
+from rockdem.scene.schema import Field, check_fields
+from rockdem.scene.solver import damping_table
 
 STAGE_SOLVES = ("equilibrium", "dynamic")
 #: Local damping factor of an equilibrium stage that declares none (UDEC's SOLVE default).
@@ -58,21 +73,133 @@ _KEYS = (
 _OUTPUT_KEYS = ("interval", "frame_interval")
 
 
-def _unknown(key, accepted, where: str) -> SceneError:
-    close = difflib.get_close_matches(str(key), accepted, n=1)
-    hint = f"did you mean '{close[0]}'? " if close else ""
-    return SceneError(
-        f"unknown key {str(key)!r}; {hint}accepted keys: {', '.join(accepted)}", where
-    )
-
-
-def _names(value, key: str, where: str) -> tuple[str, ...]:
-    from rockdem.scene.scene import _name, _sequence, _show
-
+def _names(s: Stage, value, where: str, key: str) -> tuple[str, ...]:
+    """A list of names (possibly empty), as a tuple."""
     seq = _sequence(value)
     if seq is None:
         raise SceneError(f"key '{key}' must be a list of names, got {_show(value)}", where)
     return tuple(_name(v, f"{key}[{k}]", where) for k, v in enumerate(seq))
+
+
+def _unbalanced_ratio(s: Stage, value, where: str) -> float:
+    if s.solve != "equilibrium":
+        raise SceneError(
+            "key 'unbalanced_ratio' belongs to solve = \"equilibrium\" (a dynamic stage "
+            "runs for its duration); remove it",
+            where,
+        )
+    return _number(value, "unbalanced_ratio", where, positive=True)
+
+
+def _joint_changes(s: Stage, value, where: str) -> dict:
+    """``[stage.joint.<name>]``: the law parameters that change (checked against the law by
+    :func:`validate_stages`, which knows the joint)."""
+    if not isinstance(value, dict):
+        raise SceneError(
+            f"key 'joint' must be tables [stage.joint.<name>] of law parameters, got "
+            f"{_show(value)}",
+            where,
+        )
+    for jname, params in value.items():
+        _name(jname, "joint", where)
+        if not isinstance(params, dict) or not params:
+            raise SceneError(
+                f"[stage.joint.{jname}] must be a table of the law parameters that change "
+                f"(e.g. friction = 25.0), got {_show(params)}",
+                where,
+            )
+        for key in ("law", "between", "name"):
+            if key in params:
+                raise SceneError(
+                    f"[stage.joint.{jname}] key '{key}' cannot change between stages (the "
+                    "contacts' history belongs to the joint's law and assignment); change "
+                    "the law parameters only",
+                    where,
+                )
+    return value
+
+
+def _load_table(key: str, cls) -> Field:
+    """``water`` / ``seismic``: ``"none"`` (removed), a table, or None (unchanged)."""
+
+    def check(s: Stage, value, where: str):
+        return _none_or_table(
+            value, key, where, cls, f"{where}.{key}",
+            f'"none" (remove it) or a [stage.{key}] table',
+        )  # fmt: skip
+
+    return Field(key, "custom", check=check)
+
+
+def _bolts(s: Stage, value, where: str) -> list:
+    """``[[stage.bolt]]``: the bolts installed at the start of the stage."""
+    if not isinstance(value, list | tuple):
+        raise SceneError(
+            f"key 'bolt' must be an array of tables [[stage.bolt]], got {_show(value)}", where
+        )
+    bolts = []
+    for k, b in enumerate(value):
+        if isinstance(b, dict):
+            name = b.get("name")
+            label = f"'{name}'" if isinstance(name, str) and name.isprintable() else f"#{k + 1}"
+            b = _from_table(Bolt, b, f"{where}.bolt {label}")
+        if not isinstance(b, Bolt):
+            raise SceneError(f"key 'bolt[{k}]' must be a bolt table, got {_show(b)}", where)
+        bolts.append(b)
+    return bolts
+
+
+def _motions(s: Stage, value, where: str) -> dict:
+    """``[stage.motion.<block>]``: base motions of fixed blocks during this stage."""
+    if not isinstance(value, dict):
+        raise SceneError(
+            f"key 'motion' must be tables [stage.motion.<block>], got {_show(value)}", where
+        )
+    motions = {}
+    for bname, m in value.items():
+        _name(bname, "motion", where)
+        mw = f"{where}.motion.{bname}"
+        if isinstance(m, dict):
+            m = _from_table(Motion, m, mw, extra={"where": mw})
+        if not isinstance(m, Motion):
+            raise SceneError(f"[stage.motion.{bname}] must be a motion table", where)
+        motions[bname] = m
+    return motions
+
+
+def _output(s: Stage, value, where: str) -> dict:
+    """``[stage.output]``: the output intervals (s) of this stage."""
+    if not isinstance(value, dict):
+        raise SceneError(
+            f"key 'output' must be a table (interval, frame_interval), got {_show(value)}",
+            where,
+        )
+    out = {}
+    for key, v in value.items():
+        if key not in _OUTPUT_KEYS:
+            raise _unknown_key(key, _OUTPUT_KEYS, f"{where}.output")
+        out[key] = _number(v, key, f"{where}.output", positive=True, unit="s")
+    return out
+
+
+STAGE_FIELDS = (
+    Field("solve", "choice", choices=STAGE_SOLVES, quoted=True, doc="how the stage solves"),
+    Field("duration", "number", unit="s", positive=True, optional=True, doc="stage time"),
+    Field("unbalanced_ratio", "custom", optional=True, check=_unbalanced_ratio),
+    Field(
+        "damping", "custom",
+        check=lambda s, v, where: damping_table(v, where, f"{where}.damping", optional=True),
+    ),
+    Field("remove", "custom", check=lambda s, v, where: _names(s, v, where, "remove")),
+    Field("reset_displacements", "bool", doc="displacements count from this stage's start"),
+    Field("joint", "custom", check=_joint_changes),
+    _load_table("water", Water),
+    _load_table("seismic", Seismic),
+    Field("bolt", "custom", check=_bolts),
+    Field("remove_bolts", "custom", check=lambda s, v, where: _names(s, v, where, "remove_bolts")),
+    Field("motion", "custom", check=_motions),
+    Field("output", "custom", check=_output),
+)  # fmt: skip
 
 
 @dataclass
@@ -80,11 +207,11 @@ class Stage:
     """One ``[[stage]]`` table (see the module docstring for the keys and their meaning).
 
     ``water`` / ``seismic``: ``None`` leaves them as they are, ``"none"`` removes them, a
-    :class:`~rockdem.scene.scene.Water` / :class:`~rockdem.scene.scene.Seismic` (or a dict) sets
+    :class:`~rockdem.scene.loads.Water` / :class:`~rockdem.scene.loads.Seismic` (or a dict) sets
     them.
     ``joint`` maps a joint name to the law parameters that change; ``motion`` maps a block name
-    to a :class:`~rockdem.scene.scene.Motion` (or its dict); ``bolt`` lists new
-    :class:`~rockdem.scene.scene.Bolt` tables (or dicts).
+    to a :class:`~rockdem.scene.blocks.Motion` (or its dict); ``bolt`` lists new
+    :class:`~rockdem.scene.loads.Bolt` tables (or dicts).
     """
 
     name: str
@@ -103,134 +230,8 @@ class Stage:
     output: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        from rockdem.scene.scene import (
-            Bolt,
-            Damping,
-            Motion,
-            Seismic,
-            Water,
-            _bool,
-            _from_table,
-            _name,
-            _number,
-            _show,
-        )
-
         self.name = _name(self.name, "name", "[[stage]]")
-        where = f"[[stage]] '{self.name}'"
-        if self.solve not in STAGE_SOLVES:
-            raise SceneError(
-                f"key 'solve' = {_show(self.solve)}; expected one of "
-                + ", ".join(f'"{s}"' for s in STAGE_SOLVES),
-                where,
-            )
-        if self.duration is not None:
-            self.duration = _number(self.duration, "duration", where, positive=True, unit="s")
-        if self.unbalanced_ratio is not None:
-            if self.solve != "equilibrium":
-                raise SceneError(
-                    "key 'unbalanced_ratio' belongs to solve = \"equilibrium\" (a dynamic stage "
-                    "runs for its duration); remove it",
-                    where,
-                )
-            self.unbalanced_ratio = _number(
-                self.unbalanced_ratio, "unbalanced_ratio", where, positive=True
-            )
-        if isinstance(self.damping, str):
-            if self.damping != "none":
-                raise SceneError(
-                    f"key 'damping' = {_show(self.damping)}; expected \"none\" or "
-                    '{kind = "local", factor = 0.8}',
-                    where,
-                )
-        elif isinstance(self.damping, dict):
-            self.damping = _from_table(Damping, self.damping, f"{where}.damping")
-        elif self.damping is not None and not isinstance(self.damping, Damping):
-            raise SceneError(
-                f"key 'damping' must be \"none\" or a table, got {_show(self.damping)}", where
-            )
-        self.remove = _names(self.remove, "remove", where)
-        self.reset_displacements = _bool(self.reset_displacements, "reset_displacements", where)
-        if not isinstance(self.joint, dict):
-            raise SceneError(
-                f"key 'joint' must be tables [stage.joint.<name>] of law parameters, got "
-                f"{_show(self.joint)}",
-                where,
-            )
-        for jname, params in self.joint.items():
-            _name(jname, "joint", where)
-            if not isinstance(params, dict) or not params:
-                raise SceneError(
-                    f"[stage.joint.{jname}] must be a table of the law parameters that change "
-                    f"(e.g. friction = 25.0), got {_show(params)}",
-                    where,
-                )
-            for key in ("law", "between", "name"):
-                if key in params:
-                    raise SceneError(
-                        f"[stage.joint.{jname}] key '{key}' cannot change between stages (the "
-                        "contacts' history belongs to the joint's law and assignment); change "
-                        "the law parameters only",
-                        where,
-                    )
-        for key, cls in (("water", Water), ("seismic", Seismic)):
-            value = getattr(self, key)
-            if isinstance(value, str):
-                if value != "none":
-                    raise SceneError(
-                        f"key '{key}' = {_show(value)}; expected \"none\" (remove it) or a "
-                        f"[stage.{key}] table",
-                        where,
-                    )
-            elif isinstance(value, dict):
-                setattr(self, key, _from_table(cls, value, f"{where}.{key}"))
-            elif value is not None and not isinstance(value, cls):
-                raise SceneError(
-                    f"key '{key}' must be \"none\" or a table, got {_show(value)}", where
-                )
-        if not isinstance(self.bolt, list | tuple):
-            raise SceneError(
-                f"key 'bolt' must be an array of tables [[stage.bolt]], got {_show(self.bolt)}",
-                where,
-            )
-        bolts = []
-        for k, b in enumerate(self.bolt):
-            if isinstance(b, dict):
-                name = b.get("name")
-                label = f"'{name}'" if isinstance(name, str) and name.isprintable() else f"#{k + 1}"
-                b = _from_table(Bolt, b, f"{where}.bolt {label}")
-            if not isinstance(b, Bolt):
-                raise SceneError(f"key 'bolt[{k}]' must be a bolt table, got {_show(b)}", where)
-            bolts.append(b)
-        self.bolt = bolts
-        self.remove_bolts = _names(self.remove_bolts, "remove_bolts", where)
-        if not isinstance(self.motion, dict):
-            raise SceneError(
-                f"key 'motion' must be tables [stage.motion.<block>], got {_show(self.motion)}",
-                where,
-            )
-        motions = {}
-        for bname, m in self.motion.items():
-            _name(bname, "motion", where)
-            mw = f"{where}.motion.{bname}"
-            if isinstance(m, dict):
-                m = _from_table(Motion, m, mw, extra={"where": mw})
-            if not isinstance(m, Motion):
-                raise SceneError(f"[stage.motion.{bname}] must be a motion table", where)
-            motions[bname] = m
-        self.motion = motions
-        if not isinstance(self.output, dict):
-            raise SceneError(
-                f"key 'output' must be a table (interval, frame_interval), got "
-                f"{_show(self.output)}",
-                where,
-            )
-        out = {}
-        for key, value in self.output.items():
-            if key not in _OUTPUT_KEYS:
-                raise _unknown(key, _OUTPUT_KEYS, f"{where}.output")
-            out[key] = _number(value, key, f"{where}.output", positive=True, unit="s")
-        self.output = out
+        check_fields(self, STAGE_FIELDS, f"[[stage]] '{self.name}'")
 
 
 def stage_from_table(table, k: int) -> Stage:
@@ -245,7 +246,7 @@ def stage_from_table(table, k: int) -> Stage:
         raise SceneError("expected a table", where)
     for key in table:
         if key not in _KEYS:
-            raise _unknown(key, _KEYS, where)
+            raise _unknown_key(key, _KEYS, where)
     for key in ("name", "solve"):
         if key not in table:
             raise SceneError(f"missing required key '{key}'", where)
@@ -266,8 +267,6 @@ def validate_stages(scene) -> None:
     the tables a staged scene cannot combine with (prescribed motions of ``[[block]]`` tables,
     ``[[bond]]``).
     """
-    from rockdem.scene.scene import Joint, Seismic, Water, _unique
-
     stages = scene.stages
     if not isinstance(stages, list | tuple):
         raise SceneError(f"Scene.stages must be a list of Stage, got {stages!r}")
@@ -278,12 +277,14 @@ def validate_stages(scene) -> None:
         return
     first = f"[[stage]] '{stages[0].name}'"
     method = scene.solver.method
-    if method != "dem":
+    staged = methods_with("stages")
+    if method not in staged:
+        listed = " or ".join(f'"{n}"' for n in staged)
         raise SceneError(
-            f'staged analysis ([[stage]]) runs with [solver] method = "dem" only; method '
+            f"staged analysis ([[stage]]) runs with [solver] method = {listed} only; method "
             f"{method!r} would have to carry its state from stage to stage (DDA: deformable "
             "block state and open-close history; RBSM: a static solve per load case, not a "
-            'time history), which it cannot yet: use method = "dem" or remove the '
+            f"time history), which it cannot yet: use method = {listed} or remove the "
             "[[stage]] tables",
             first,
         )
@@ -302,6 +303,12 @@ def validate_stages(scene) -> None:
                 "the block fixed and move its motion into a stage",
                 f"[[block]] '{b.name}'",
             )
+    _validate_sequence(scene, stages)
+
+
+def _validate_sequence(scene, stages) -> None:
+    """Follow the stages in order: the joints they change, the bolts installed and removed, and
+    the loads in force (water and seismic need gravity)."""
     joints = {j.name: j for j in scene.joints}
     params = {j.name: dict(j.params) for j in scene.joints}
     bolts = {b.name for b in scene.bolts}
@@ -323,22 +330,7 @@ def validate_stages(scene) -> None:
             except SceneError as err:
                 raise SceneError(f"[stage.joint.{jname}]: {err.detail}", where) from None
             params[jname] = merged
-        for b in s.remove_bolts:
-            if b not in bolts:
-                raise SceneError(
-                    f"key 'remove_bolts' names {b!r}, which is not a bolt at this stage "
-                    f"(bolts: {', '.join(sorted(bolts)) or 'none'})",
-                    where,
-                )
-            bolts.discard(b)
-        for b in s.bolt:
-            if b.name in bolts:
-                raise SceneError(
-                    f"[[stage.bolt]] '{b.name}': a bolt of that name is already installed; "
-                    "bolt names must be unique (remove it first with remove_bolts)",
-                    where,
-                )
-            bolts.add(b.name)
+        _follow_bolts(s, bolts, where)
         if s.water is not None:
             water = None if s.water == "none" else s.water
         if s.seismic is not None:
@@ -353,3 +345,23 @@ def validate_stages(scene) -> None:
             raise SceneError(
                 "key 'seismic': coefficients are fractions of g: declare [scene] gravity", where
             )
+
+
+def _follow_bolts(s: Stage, bolts: set, where: str) -> None:
+    """Remove, then install, the bolts of stage ``s`` in the set of installed bolt names."""
+    for b in s.remove_bolts:
+        if b not in bolts:
+            raise SceneError(
+                f"key 'remove_bolts' names {b!r}, which is not a bolt at this stage "
+                f"(bolts: {', '.join(sorted(bolts)) or 'none'})",
+                where,
+            )
+        bolts.discard(b)
+    for b in s.bolt:
+        if b.name in bolts:
+            raise SceneError(
+                f"[[stage.bolt]] '{b.name}': a bolt of that name is already installed; "
+                "bolt names must be unique (remove it first with remove_bolts)",
+                where,
+            )
+        bolts.add(b.name)

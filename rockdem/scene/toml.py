@@ -1,4 +1,4 @@
-"""Reading scene files (TOML) into :class:`~rockdem.scene.scene.Scene`, strictly.
+"""Reading scene files (TOML) into :class:`~rockdem.scene.Scene`, strictly.
 
 Every table and key is checked: an unknown or misspelled key is an error naming the file, the
 table (and the block or joint by name) and the accepted keys — never a silent default. TOML
@@ -13,26 +13,15 @@ from pathlib import Path
 
 from rockdem.core.errors import SceneError
 from rockdem.io.files import MAX_SCENE_BYTES, read_input_file
-from rockdem.scene.scene import (
-    Block,
-    Bolt,
-    Bond,
-    Contact,
-    Domain,
-    Joint,
-    JointSet,
-    Load,
-    Material,
-    Mesh,
-    Output,
-    Scene,
-    SceneInfo,
-    Seismic,
-    Solver,
-    Water,
-    _from_table,
-    with_source,
-)
+from rockdem.scene.blocks import Block, Domain
+from rockdem.scene.checks import _from_table, with_source
+from rockdem.scene.joints import Joint, JointSet
+from rockdem.scene.loads import Bolt, Load, Seismic, Water
+from rockdem.scene.materials import Material
+from rockdem.scene.mesh import Bond, Mesh
+from rockdem.scene.output import Output
+from rockdem.scene.scene import Scene, SceneInfo
+from rockdem.scene.solver import Contact, Solver
 
 _ARRAY_TABLES = {
     "material", "joint", "block", "jointset", "mesh", "bond", "load", "bolt", "stage",

@@ -62,7 +62,7 @@ import numpy as np
 from rockdem.geometry.blocks import FIXED, FREE
 from rockdem.interactions.bolts import BS_DP, BS_DP_TRIAL, BS_STEP, BS_W, BS_W_TRIAL
 from rockdem.model.model import MotionTables
-from rockdem.scene.scene import START_CHOICES
+from rockdem.scene import START_CHOICES
 from rockdem.solvers.dem import kernels as K
 
 #: Local damping of the settle (Cundall's default for static solutions).
