@@ -204,6 +204,20 @@ def _check_pair(between, materials: set, where: str) -> None:
             )
 
 
+def _register_pair(pairs: dict, table, materials: set, where: str, what: str) -> None:
+    """Record the ``between`` pair of a joint or bond in ``pairs``: both materials defined, and
+    no other table of that kind for the same pair."""
+    _check_pair(table.between, materials, where)
+    key = frozenset(table.between)
+    if key in pairs:
+        raise SceneError(
+            f"key 'between' = {list(table.between)}: these materials already have {what} "
+            f"'{pairs[key]}'",
+            where,
+        )
+    pairs[key] = table.name
+
+
 def _validate_jointsets(scene: Scene) -> None:
     """A [[jointset]] cuts the [domain] with a defined joint, in a bounded number of lines."""
     joints = {j.name for j in scene.joints}
@@ -238,16 +252,7 @@ def _validate_joint_assignment(scene: Scene, materials: set) -> None:
     defaults = []
     for j in scene.joints:
         if j.between is not None:
-            where = f"[[joint]] '{j.name}'"
-            _check_pair(j.between, materials, where)
-            key = frozenset(j.between)
-            if key in pairs:
-                raise SceneError(
-                    f"key 'between' = {list(j.between)}: these materials already have "
-                    f"joint '{pairs[key]}'",
-                    where,
-                )
-            pairs[key] = j.name
+            _register_pair(pairs, j, materials, f"[[joint]] '{j.name}'", "joint")
         elif j.name not in set_joints:
             defaults.append(j.name)
     if len(defaults) > 1:
@@ -363,15 +368,7 @@ def _validate_rbsm_tables(scene: Scene, materials: set) -> None:
     pairs: dict[frozenset, str] = {}
     for b in scene.bonds:
         where = f"[[bond]] '{b.name}'"
-        _check_pair(b.between, materials, where)
-        key = frozenset(b.between)
-        if key in pairs:
-            raise SceneError(
-                f"key 'between' = {list(b.between)}: these materials already have bond "
-                f"'{pairs[key]}'",
-                where,
-            )
-        pairs[key] = b.name
+        _register_pair(pairs, b, materials, where, "bond")
         _validate_bond(b, by_name, where)
     method = scene.solver.method
     bonded = methods_with("bonds")
