@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rockdem.core.errors import SceneError
+from rockdem.core.methods import METHODS
 from rockdem.geometry.blocks import (
     DRIVEN,
     FIXED,
@@ -103,6 +104,17 @@ class Model:
     #: (:func:`local_origin`).
     origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
+    def set_joint_params(self, table: np.ndarray) -> None:
+        """Overwrite the joint parameter table in place (the solvers built from this model
+        read it at every step; ``rockdem fos`` weakens the joints this way).
+
+        Parameters
+        ----------
+        table : (n_joints, PARAM_WIDTH) float64
+            Packed law parameters, one row per ``[[joint]]`` (``JointLaw.pack``).
+        """
+        self.params[:] = table
+
     @property
     def max_stiffness(self) -> float:
         """Largest of kn, ks over all joints (Pa/m); columns 0 and 1 of every law's row."""
@@ -178,9 +190,6 @@ def _geometries(scene: Scene) -> tuple[list[BlockGeometry], list[str], list[int]
     return geoms, mats, kinds
 
 
-#: What each solver method needs a joint law to provide (``JointLaw.provides``): the explicit
-#: traction update for DEM, the tangent stiffness and strength for implicit solvers.
-LAW_CAPABILITY = {"dem": "traction", "dda": "tangent"}
 
 
 def _joint_tables(scene: Scene, material_names: list[str]):
@@ -191,7 +200,10 @@ def _joint_tables(scene: Scene, material_names: list[str]):
     set_joints = {s.joint for s in scene.jointsets}
     pair_joint = np.full((n_mat, n_mat), -1, np.int64)
     default = -1
-    need = LAW_CAPABILITY.get(scene.solver.method)
+    # What the method needs a joint law to provide (``JointLaw.provides``): the explicit
+    # traction update, or the tangent stiffness and strength of an implicit solver.
+    method = METHODS.get(scene.solver.method)
+    need = method.law_interface if method is not None else None
     for k, j in enumerate(scene.joints):
         law = get_law(j.law)
         if need is not None and need not in law.provides:
@@ -370,7 +382,8 @@ def _build_local_model(scene: Scene) -> Model:
             velocity0[k, :2] = b.velocity
         if b.omega is not None:
             velocity0[k, 2] = b.omega
-    if not len(scene.joints) and scene.solver.method != "rbsm":
+    method = METHODS.get(scene.solver.method)
+    if not len(scene.joints) and (method is None or method.needs_joints):
         raise SceneError(
             "the scene defines no [[joint]]: contacts between blocks need a joint "
             'law (e.g. law = "coulomb")'

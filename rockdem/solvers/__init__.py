@@ -1,45 +1,38 @@
-"""Solvers. Each one is a class built from a :class:`~rockdem.model.model.Model` that implements the
-solver interface used by :mod:`rockdem.runner.runner` (see docs/architecture.md, "Solver
-interface"):
+"""Solvers, one sub-package per ``[solver] method`` (``dem/``, ``dda/``, ``rbsm/``).
 
-``method`` (str), ``advance(t_target) -> status``, ``time``, ``steps``, ``dt``,
-``pos`` (n_blocks, 3) [x, y, θ], ``pos0`` (n_blocks, 2), ``vmid`` (n_blocks, 3),
-``state_columns() -> dict``, ``contacts() -> dict``, ``energy() -> dict``, ``ledger() -> dict``,
-``failure_message(status) -> str``, ``compute_seconds``.
-
-Solvers register here by ``[solver] method`` name.
+Each solver is a class built from a :class:`~rockdem.model.model.Model` that implements the
+protocol of :class:`rockdem.solvers.base.Solver` (the interface the runner, the staged analysis
+and ``rockdem fos`` use; docs/architecture.md, "Solver interface"). The methods and their
+capabilities are declared once in :data:`rockdem.core.methods.METHODS`; :func:`solver_class`
+imports a method's class from there, lazily (reading a capability imports no solver).
 """
 
 from __future__ import annotations
 
+import importlib
+
 from rockdem.core.errors import SolverError
+from rockdem.core.methods import METHODS
 
 
-def _dem():
-    from rockdem.solvers.dem.driver import DemSolver
+def solver_class(name: str) -> type:
+    """The solver class of the ``[solver] method`` ``name`` (imported on first use).
 
-    return DemSolver
-
-
-def _rbsm():
-    from rockdem.solvers.rbsm.driver import RbsmSolver
-
-    return RbsmSolver
-
-
-def _dda():
-    from rockdem.solvers.dda.driver import DdaSolver
-
-    return DdaSolver
-
-
-#: method name -> zero-argument callable returning the solver class (imported lazily).
-SOLVERS = {"dem": _dem, "rbsm": _rbsm, "dda": _dda}
+    Raises
+    ------
+    SolverError
+        ``name`` is not a method of :data:`~rockdem.core.methods.METHODS`.
+    """
+    method = METHODS.get(name)
+    if method is None:
+        raise SolverError(f"solver method {name!r} is not available; known: {sorted(METHODS)}")
+    module, _, cls = method.solver_class.partition(":")
+    return getattr(importlib.import_module(module), cls)
 
 
 def make_solver(model):
     """The solver object for the scene's ``[solver] method``."""
-    method = model.scene.solver.method
-    if method not in SOLVERS:
-        raise SolverError(f"solver method {method!r} is not available; known: {sorted(SOLVERS)}")
-    return SOLVERS[method]()(model)
+    return solver_class(model.scene.solver.method)(model)
+
+
+__all__ = ["make_solver", "solver_class"]

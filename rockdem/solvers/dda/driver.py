@@ -37,6 +37,7 @@ from rockdem.core.layout import (
 )
 from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.model.model import Model
+from rockdem.solvers.base import Solver
 from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import contacts as C
 from rockdem.solvers.dda import interactions as W
@@ -71,7 +72,7 @@ _FIXED_ARRAYS = (
 _WALL_CHUNK_S = 0.2
 
 
-class DdaSolver:
+class DdaSolver(Solver):
     """State and driver of one DDA run (see the module doc).
 
     Raises

@@ -44,6 +44,7 @@ from rockdem.core.layout import (
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions import loads as L
 from rockdem.model.model import Model, critical_time_step
+from rockdem.solvers.base import Solver
 from rockdem.solvers.dem import kernels as K
 from rockdem.solvers.rbsm.cells import DemBonds
 from rockdem.solvers.state_reader import StateReader
@@ -62,7 +63,7 @@ _FIXED_ARRAYS = (
 )  # fmt: skip
 
 
-class DemSolver:
+class DemSolver(Solver):
     """State and driver of one explicit DEM run.
 
     Parameters

@@ -46,6 +46,7 @@ from rockdem.core.errors import SceneError
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions.bonds import ST_C, ST_C_R, ST_FT, ST_TAN_PHI, ST_TAN_PHI_R
 from rockdem.model.model import Model
+from rockdem.solvers.base import Solver
 from rockdem.solvers.rbsm import kernels as RK
 
 OK = 0
@@ -119,7 +120,7 @@ def _velocity_displacement(tab: np.ndarray, t: float) -> np.ndarray:
     return d if t >= 0.0 else -d
 
 
-class RbsmSolver:
+class RbsmSolver(Solver):
     """Static RBSM run driven by the runner's output events (see module docstring).
 
     Parameters
