@@ -29,6 +29,7 @@ import warnings
 from pathlib import Path
 
 from rockdem.core.errors import RockdemError
+from rockdem.core.methods import methods_with
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -75,7 +76,11 @@ def _parser() -> argparse.ArgumentParser:
         action="extend",
         help="[[joint]] names whose strength is reduced (default: all joints); may be repeated",
     )
-    f.add_argument("--solver", choices=("dem", "dda"), help="default: the scene's [solver] method")
+    f.add_argument(
+        "--solver",
+        choices=methods_with("strength_reduction"),
+        help="default: the scene's [solver] method",
+    )
     f.add_argument(
         "--tolerance",
         type=float,

@@ -68,8 +68,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rockdem.core.errors import RockdemError
-from rockdem.scene.scene import Damping, Scene
+from rockdem.core.methods import METHODS, methods_with
+from rockdem.fos_trial import FosError, Trial, _Judge, _run_trial, trial_scene
+from rockdem.scene.scene import Scene
 
 #: Parameters divided by F (``tan`` ones through tan φ), per joint law.
 REDUCED_PARAMS = {
@@ -84,11 +85,6 @@ REDUCED_PARAMS = {
 }
 #: Largest friction angle a strengthened joint may take (the laws accept < 90°).
 MAX_FRICTION_DEG = 89.9
-SOLVERS = ("dem", "dda")
-
-
-class FosError(RockdemError):
-    """The factor of safety cannot be computed for this scene or these settings."""
 
 
 @dataclass
@@ -172,33 +168,6 @@ class FosSettings:
             bad("decay", "0 < decay < 1")
         if not 0.0 <= self.damping < 1.0:
             bad("damping", "0 <= factor < 1")
-
-
-@dataclass
-class Trial:
-    """One strength-reduction trial.
-
-    ``disp`` (largest motion since the reduction / block size), ``inc`` (last window's motion /
-    block size) and ``ratio`` (unbalanced-force ratio) at the end of the trial; ``incs`` and
-    ``ratios`` per window; ``moving``: the block with the largest ``disp``;
-    ``energy_residual``: the run's relative energy-balance residual at the end (the weakening
-    releases stored shear energy through the law's dissipation, so the balance still closes).
-    """
-
-    factor: float
-    stable: bool
-    verdict: str
-    windows: int
-    time: float
-    disp: float
-    inc: float
-    ratio: float
-    moving: str
-    steps: int
-    wall_s: float
-    energy_residual: float = math.nan
-    incs: list = field(default_factory=list)
-    ratios: list = field(default_factory=list)
 
 
 @dataclass
@@ -344,155 +313,6 @@ def _packed_rows(scene: Scene, model, chosen: list[int], factor: float) -> np.nd
     return table
 
 
-# --------------------------------------------------------------------------- trial scene
-def trial_scene(scene: Scene, method: str, settings: FosSettings) -> tuple[Scene, list[str]]:
-    """A copy of ``scene`` prepared for the trials (see the module doc); the notes say what
-    was changed."""
-    if scene.scene.gravity is None or math.hypot(*scene.scene.gravity) == 0.0:
-        raise FosError(
-            f"{scene.source or 'scene'}: [scene] gravity is not set; a factor of safety needs "
-            "the gravity load"
-        )
-    s = copy.deepcopy(scene)
-    notes = []
-    s.solver.method = method
-    s.solver.mode = "dynamic"  # the windows below decide; no early equilibrium stop
-    s.solver.start = "as-placed"  # the trials make their own settle (_run_trial)
-    if method == "dem":
-        if s.solver.local_damping == 0.0:
-            s.solver.damping = Damping(factor=settings.damping)
-            notes.append(f"DEM with local damping {settings.damping:g} (the scene declares none)")
-    else:
-        if s.solver.k01 not in (None, 0.0):
-            notes.append(f"DDA static: k01 = 0 instead of the scene's {s.solver.k01:g}")
-        s.solver.k01 = 0.0
-        s.solver.damping = "none"
-    for b in s.blocks:
-        if b.motion is not None:
-            b.motion = None
-            b.fixed = True
-            notes.append(f"block '{b.name}': prescribed motion replaced by a fixed block")
-        if b.velocity is not None or b.omega is not None:
-            b.velocity = b.omega = None
-            notes.append(f"block '{b.name}': initial velocity dropped")
-    s.output.figure = False
-    s.output.checkpoint = None
-    return s, notes
-
-
-def _ratio_index(method: str) -> int:
-    if method == "dem":
-        from rockdem.solvers.dem.kernels import A_RATIO
-    else:
-        from rockdem.solvers.dda.step import A_RATIO
-    return A_RATIO
-
-
-class _Judge:
-    """Window-by-window motion of the free blocks (see the module doc)."""
-
-    def __init__(self, model):
-        from rockdem.geometry.blocks import FREE
-
-        b = model.blocks
-        self.free = np.flatnonzero(b.kind == FREE)
-        self.size = np.sqrt(b.area[self.free])
-        self.radius = b.radius[self.free]
-        self.names = [b.names[k] for k in self.free]
-
-    def motion(self, pos_a: np.ndarray, pos_b: np.ndarray) -> np.ndarray:
-        """(n_free,) motion between two states / block size."""
-        d = pos_b[self.free] - pos_a[self.free]
-        return (np.hypot(d[:, 0], d[:, 1]) + self.radius * np.abs(d[:, 2])) / self.size
-
-
-def _run_trial(
-    model, table_settle, table_trial, judge, cfg: FosSettings, window, factor, make=None
-):
-    """Settle, weaken, and judge one trial; returns a :class:`Trial`. ``make(model)`` builds
-    the solver (default: from the initial configuration; staged scenes: from the final
-    stage's state, rockdem.runner.stages.solver_factory)."""
-    from rockdem.solvers import make_solver
-    from rockdem.solvers.dem.kernels import OK
-
-    w0 = wallclock.perf_counter()
-    model.params[:] = table_settle
-    solver = (make or make_solver)(model)
-    ir = _ratio_index(solver.method)
-
-    def advance() -> str | None:
-        status = solver.advance(solver.time + window)
-        return None if status == OK else solver.failure_message(status)
-
-    def ratio() -> float:
-        return float(solver.acc[ir])
-
-    for _ in range(cfg.settle_windows):
-        before = solver.pos.copy()
-        if (failed := advance()) is not None:
-            break
-        inc = float(np.max(judge.motion(before, solver.pos), initial=0.0))
-        if inc <= cfg.creep and ratio() <= cfg.ratio_limit:
-            break
-    else:
-        failed = None
-    model.params[:] = table_trial
-    start = solver.pos.copy()
-    incs, ratios = [], []
-    verdict, stable, disp = "undecided (counted unstable)", False, np.zeros(len(judge.free))
-    if failed is not None:
-        verdict = "solver stopped (unstable)"
-    else:
-        for _ in range(cfg.trial_windows):
-            before = solver.pos.copy()
-            if (failed := advance()) is not None:
-                verdict = "solver stopped (unstable)"
-                break
-            inc = float(np.max(judge.motion(before, solver.pos), initial=0.0))
-            disp = judge.motion(start, solver.pos)
-            incs.append(inc)
-            ratios.append(ratio())
-            if float(np.max(disp, initial=0.0)) > cfg.fail_displacement:
-                verdict = "moved (displacement)"
-                break
-            if (
-                len(incs) >= 3
-                and min(incs[-3:]) > cfg.creep
-                and incs[-1] >= cfg.decay * incs[-2]
-                and incs[-2] >= cfg.decay * incs[-3]
-            ):
-                verdict = "moving (not decaying)"
-                break
-            if (
-                len(ratios) >= 3
-                and min(ratios[-3:]) > cfg.ratio_limit
-                and ratios[-1] >= cfg.decay * ratios[-2]
-                and ratios[-2] >= cfg.decay * ratios[-3]
-            ):
-                verdict = "unbalanced (not decaying)"
-                break
-            if inc <= cfg.creep and ratios[-1] <= cfg.ratio_limit:
-                verdict, stable = "at rest", True
-                break
-    k = int(np.argmax(disp)) if len(disp) else 0
-    return Trial(
-        factor=factor,
-        stable=stable,
-        verdict=verdict if failed is None else f"{verdict}: {failed}",
-        windows=len(incs),
-        time=solver.time,
-        disp=float(disp[k]) if len(disp) else 0.0,
-        inc=incs[-1] if incs else math.nan,
-        ratio=ratios[-1] if ratios else math.nan,
-        moving=judge.names[k] if judge.names else "",
-        steps=solver.steps,
-        wall_s=wallclock.perf_counter() - w0,
-        energy_residual=float(solver.energy().get("relative_residual", math.nan)),
-        incs=incs,
-        ratios=ratios,
-    )
-
-
 # --------------------------------------------------------------------------- search
 def factor_of_safety(
     scene,
@@ -512,8 +332,10 @@ def factor_of_safety(
     joints : list of str or str, optional
         Names of the ``[[joint]]`` tables to weaken (default: all); one name may be given as
         a string.
-    solver : {"dem", "dda"}, optional
-        Default: the scene's ``[solver] method`` (which must then be dem or dda).
+    solver : str, optional
+        A method with the ``strength_reduction`` capability (``dem`` or ``dda``,
+        :func:`rockdem.core.methods.methods_with`). Default: the scene's ``[solver] method``
+        (which must then be one of them).
     tolerance : float, optional
         Final bracket width on F (overrides ``settings.tolerance``).
     out : str or Path, optional
@@ -543,10 +365,11 @@ def factor_of_safety(
         cfg.tolerance = tolerance
         cfg.__post_init__()
     method = solver or scene.solver.method
-    if method not in SOLVERS:
+    able = methods_with("strength_reduction")
+    if method not in able:
         raise FosError(
-            f"{scene.source or 'scene'}: strength reduction runs with solver 'dem' or 'dda', "
-            f"not {method!r}"
+            f"{scene.source or 'scene'}: strength reduction runs with solver "
+            f"{' or '.join(repr(m) for m in able)}, not {method!r}"
         )
     chosen = _reducible(scene, joints)
     if out is not None:
@@ -555,32 +378,10 @@ def factor_of_safety(
         from rockdem.io.outdir import OutputFolder
 
         OutputFolder.acquire(out, where=scene.source).release()
-    make = None
+    make = make_model = None
     staged_notes = []
     if scene.stages:
-        # A staged scene: the trials start from the state at the end of the last stage, with
-        # that stage's model (blocks removed, joints, water, bolts as they are then).
-        from rockdem.runner.stages import final_state, solver_factory
-
-        if method != "dem":
-            raise FosError(
-                f"{scene.source or 'scene'}: a staged scene ([[stage]]) is run by the DEM; "
-                f"strength reduction of its final state needs solver 'dem', not {method!r}"
-            )
-        staged = final_state(scene)
-        last = staged.stages[-1].summary["stage"]
-        if staged.status == "unstable":
-            raise FosError(
-                f"{scene.source or 'scene'}: the stages did not complete, so there is no final "
-                f"state to reduce: {staged.summary['message']}"
-            )
-        make_model, make = solver_factory(staged)
-        staged_notes.append(
-            f"staged scene: trials start from the state at the end of stage {last['index']} "
-            f"'{last['name']}' (t = {staged.summary['time']:.4g} s of analysis, "
-            f"{staged.summary['steps']} steps, at rest: velocities dropped)"
-        )
-        scene = staged.final_scene
+        scene, make_model, make, staged_notes = _from_final_stage(scene, method)
     trial, notes = trial_scene(scene, method, cfg)
     notes = staged_notes + notes
     model = build_model(trial) if make is None else make_model(trial)
@@ -611,6 +412,58 @@ def factor_of_safety(
             echo(t)
         return t.stable
 
+    lo, hi = _search(attempt, trials, cfg, notes)
+    converged = lo is not None and hi is not None and hi - lo <= cfg.tolerance
+    factor = 0.5 * (lo + hi) if lo is not None and hi is not None else None
+    result = FosResult(
+        factor=factor,
+        bracket=(lo, hi),
+        converged=converged,
+        solver=method,
+        joints=[scene.joints[k].name for k in chosen],
+        trials=trials,
+        settings=cfg,
+        window=window,
+        scene=scene.scene.name,
+        wall_s=wallclock.perf_counter() - w0,
+        notes=notes,
+    )
+    if out is not None:
+        write_outputs(result, out, where=scene.source)
+    return result
+
+
+def _from_final_stage(scene: Scene, method: str):
+    """A staged scene: the trials start from the state at the end of the last stage, with that
+    stage's model (blocks removed, joints, water, bolts as they are then). Returns the final
+    stage scene, ``make_model``, ``make_solver`` and the note saying so."""
+    from rockdem.runner.stages import final_state, solver_factory
+
+    if not METHODS[method].stages:
+        raise FosError(
+            f"{scene.source or 'scene'}: a staged scene ([[stage]]) is run by the DEM; "
+            f"strength reduction of its final state needs solver "
+            f"{' or '.join(repr(m) for m in methods_with('stages'))}, not {method!r}"
+        )
+    staged = final_state(scene)
+    last = staged.stages[-1].summary["stage"]
+    if staged.status == "unstable":
+        raise FosError(
+            f"{scene.source or 'scene'}: the stages did not complete, so there is no final "
+            f"state to reduce: {staged.summary['message']}"
+        )
+    make_model, make = solver_factory(staged)
+    note = (
+        f"staged scene: trials start from the state at the end of stage {last['index']} "
+        f"'{last['name']}' (t = {staged.summary['time']:.4g} s of analysis, "
+        f"{staged.summary['steps']} steps, at rest: velocities dropped)"
+    )
+    return staged.final_scene, make_model, make, [note]
+
+
+def _search(attempt, trials: list, cfg: FosSettings, notes: list) -> tuple:
+    """Bracket then bisect (module doc); returns (largest stable F, smallest unstable F),
+    either None when the search found only the other kind."""
     lo = hi = None
     f = cfg.start
     while len(trials) < cfg.max_trials:
@@ -637,24 +490,7 @@ def factor_of_safety(
             lo = mid
         else:
             hi = mid
-    converged = lo is not None and hi is not None and hi - lo <= cfg.tolerance
-    factor = 0.5 * (lo + hi) if lo is not None and hi is not None else None
-    result = FosResult(
-        factor=factor,
-        bracket=(lo, hi),
-        converged=converged,
-        solver=method,
-        joints=[scene.joints[k].name for k in chosen],
-        trials=trials,
-        settings=cfg,
-        window=window,
-        scene=scene.scene.name,
-        wall_s=wallclock.perf_counter() - w0,
-        notes=notes,
-    )
-    if out is not None:
-        write_outputs(result, out, where=scene.source)
-    return result
+    return lo, hi
 
 
 def write_outputs(result: FosResult, out, where: str | None = None) -> Path:

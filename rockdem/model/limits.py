@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 from rockdem.core.errors import SceneError
+from rockdem.core.methods import METHODS
 
 #: Largest predicted step count (duration / Δt) run without ``allow_large``. A 40-block DEM
 #: model steps at about 5 µs: 1e8 steps is ten minutes there, hours on a large model.
@@ -119,7 +120,7 @@ def check_steps(duration: float, dt: float | None, method: str, allow_large: boo
     cause = (
         "the explicit step is bounded by 2·sqrt(m/k) of the lightest block and stiffest "
         "contact: check the materials' density and the joints' kn/ks (and [solver] dt)"
-        if method == "dem"
+        if method in METHODS and METHODS[method].explicit
         else "check [solver] dt and the materials' density and stiffness"
     )
     raise SceneError(

@@ -190,8 +190,6 @@ def _geometries(scene: Scene) -> tuple[list[BlockGeometry], list[str], list[int]
     return geoms, mats, kinds
 
 
-
-
 def _joint_tables(scene: Scene, material_names: list[str]):
     n_mat = len(material_names)
     mat_index = {m: k for k, m in enumerate(material_names)}

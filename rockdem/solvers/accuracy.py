@@ -73,6 +73,8 @@ from __future__ import annotations
 
 import math
 
+from rockdem.core.methods import METHODS
+
 #: (good ≤, check ≤) per indicator.
 RESIDUAL = (1e-3, 1e-2)
 FLIGHT_SHARE = (1e-2, 1e-1)
@@ -199,18 +201,33 @@ def assess(summary: dict) -> dict:
         )
     else:
         missing.append("overlap / contact length")
-    if summary.get("solver") == "dem":
+    method = METHODS.get(summary.get("solver"))
+    if method is not None and method.explicit:
         ratio = float(summary.get("dt_ratio", 0.0))
         if ratio > 1.0:
             worse("poor", f"dt is {ratio:.3g} x the stability bound dt_crit")
     chatter = summary.get("chatter")
     if chatter:
         _grade_chatter(chatter, worse)
+    grader = _METHOD_GRADERS.get(method.name) if method is not None else None
+    if grader is not None:
+        grader(summary, worse)
+    if summary.get("mode") == "quasi-static" and summary.get("status") == "completed":
+        worse(
+            "check",
+            f"quasi-static run ended at the duration without reaching equilibrium (unbalanced "
+            f"ratio {float(summary.get('unbalanced_ratio', math.nan)):.3g})",
+        )
+    return {"verdict": verdict, "notes": notes, "not_measured": missing}
+
+
+def _grade_start(summary: dict, worse) -> None:
+    """DEM: blocks touching at t = 0 started as placed (the release transient is in the run)."""
+    chatter = summary.get("chatter")
     start = summary.get("start") or {}
     gravity = (summary.get("settings") or {}).get("gravity")
     if (
-        summary.get("solver") == "dem"
-        and start.get("start") == "as-placed"
+        start.get("start") == "as-placed"
         and start.get("requested") == "as-placed"
         and int((chatter or {}).get("tracked_blocks", 0)) > 0
         and gravity is not None
@@ -222,36 +239,39 @@ def assess(summary: dict) -> dict:
             "force, and the release transient is part of the result (what an impact test "
             'wants; for blocks at rest use start = "equilibrium")',
         )
-    if summary.get("solver") == "rbsm":
-        unconverged = int(summary.get("unconverged_equilibria", 0))
-        if unconverged:
-            worse(
-                "poor",
-                f"{unconverged} load step(s) ended without a converged equilibrium after bond "
-                "breaking",
-            )
-    if summary.get("solver") == "dda":
-        # (A step that does not converge after all its time-step cuts stops the run as
-        # unstable, which is graded above.)
-        raises = int(summary.get("penalty_raises", 0))
-        if raises:
-            worse(
-                "check",
-                f"the penalty was raised {raises} time(s) to reach the penetration limit "
-                f"(now {summary.get('penalty_factor', math.nan):.3g} x E): start with a higher "
-                "penalty",
-            )
-        capped = int(summary.get("oci_capped_friction_steps", 0))
-        if capped:
-            worse(
-                "check",
-                f"{capped} step(s) accepted with friction states still changing at the "
-                "open-close iteration cap",
-            )
-    if summary.get("mode") == "quasi-static" and summary.get("status") == "completed":
+
+
+def _grade_rbsm(summary: dict, worse) -> None:
+    """Static RBSM: load steps whose equilibrium did not converge after bond breaking."""
+    unconverged = int(summary.get("unconverged_equilibria", 0))
+    if unconverged:
+        worse(
+            "poor",
+            f"{unconverged} load step(s) ended without a converged equilibrium after bond breaking",
+        )
+
+
+def _grade_dda(summary: dict, worse) -> None:
+    """DDA: penalty raises and steps accepted at the open–close iteration cap. (A step that
+    does not converge after all its time-step cuts stops the run as unstable, which is graded
+    with the status.)"""
+    raises = int(summary.get("penalty_raises", 0))
+    if raises:
         worse(
             "check",
-            f"quasi-static run ended at the duration without reaching equilibrium (unbalanced "
-            f"ratio {float(summary.get('unbalanced_ratio', math.nan)):.3g})",
+            f"the penalty was raised {raises} time(s) to reach the penetration limit "
+            f"(now {summary.get('penalty_factor', math.nan):.3g} x E): start with a higher "
+            "penalty",
         )
-    return {"verdict": verdict, "notes": notes, "not_measured": missing}
+    capped = int(summary.get("oci_capped_friction_steps", 0))
+    if capped:
+        worse(
+            "check",
+            f"{capped} step(s) accepted with friction states still changing at the "
+            "open-close iteration cap",
+        )
+
+
+#: The indicators only one method's ledger reports, graded by that method's grader (by
+#: ``[solver] method``; every other indicator is graded for whichever solver reports it).
+_METHOD_GRADERS = {"dem": _grade_start, "rbsm": _grade_rbsm, "dda": _grade_dda}
