@@ -31,9 +31,8 @@ def test_every_method_imports_and_implements_the_protocol(name):
     assert cls.capabilities is METHODS[name]
     module, _, cls_name = METHODS[name].solver_class.partition(":")
     assert (cls.__module__, cls.__name__) == (module, cls_name)
-    for required in ("advance", "state_columns", "contacts", "energy", "ledger"):
+    for required in ("advance", "state_columns", "contacts", "energy", "ledger", "failure_message"):
         assert callable(getattr(cls, required)), (name, required)
-    assert callable(getattr(cls, "failure_message"))
 
 
 def test_checkpoint_support_is_what_the_class_implements():
