@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 import rockdem
-from rockdem import cli, runner, validate
+from rockdem import cli, validate
 from rockdem.cli import main
 from rockdem.core.errors import SceneError
+from rockdem.runner import runner
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"

@@ -69,7 +69,7 @@ from pathlib import Path
 import numpy as np
 
 from rockdem.core.methods import METHODS, methods_with
-from rockdem.fos_trial import FosError, Trial, _Judge, _run_trial, trial_scene
+from rockdem.fos.trial import FosError, Trial, _Judge, _run_trial, trial_scene
 from rockdem.scene.scene import Scene
 
 #: Parameters divided by F (``tan`` ones through tan φ), per joint law.
