@@ -9,8 +9,8 @@ import time as wallclock
 
 import numpy as np
 
-from rockdem.core.version import __version__
 from rockdem.core.codes import EQUILIBRIUM, FREE, OK
+from rockdem.core.version import __version__
 from rockdem.model.loading import load_sources
 from rockdem.solvers.accuracy import assess as assess_accuracy
 
