@@ -21,6 +21,11 @@ continues from the folder's checkpoint and gives the same files as the uninterru
 A run that becomes unstable stops with ``status = "unstable"`` and a message; the solver holds
 the last good state (the start of the failing step), which is recorded as a history row, a VTK
 frame and the final checkpoint.
+
+The solver is used only through the protocol of :class:`rockdem.solvers.base.Solver` (what it
+can do is its ``capabilities``). This module sets a run up and takes it down; the event loop is
+:mod:`rockdem.runner.loop`, each output has its writer in :mod:`rockdem.runner.writers`, the
+summary is built by :mod:`rockdem.runner.summary`.
 """
 
 from __future__ import annotations
