@@ -58,7 +58,7 @@ from rockdem.solvers import make_solver
 
 def _check_output_size(scene, model, columns, n_records, n_frames, outdir) -> None:
     """Refuse outputs larger than ``[output] max_output_gb``; warn above 1 GB or above the
-    free space of the disk."""
+    free space of the disk (the warning names :func:`run`'s frame, as before the split)."""
     from rockdem.io.outdir import WARN_OUTPUT_BYTES, estimate_output_bytes
 
     b = model.blocks
@@ -91,10 +91,10 @@ def _check_output_size(scene, model, columns, n_records, n_frames, outdir) -> No
             f"the outputs will take about {what}, more than the {free / 1e9:.3g} GB free on "
             f"the disk of {str(outdir.path)!r}",
             OutputWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
     elif total > WARN_OUTPUT_BYTES:
-        warnings.warn(f"the outputs will take about {what}", OutputWarning, stacklevel=3)
+        warnings.warn(f"the outputs will take about {what}", OutputWarning, stacklevel=4)
 
 
 def run(
