@@ -26,6 +26,7 @@ from rockdem.contact.buffers import ContactBuffer
 from rockdem.core.errors import SolverError
 from rockdem.geometry.blocks import DRIVEN, FIXED
 from rockdem.model.model import Model
+from rockdem.solvers.base import Solver
 from rockdem.solvers.common import (
     check_initial_contacts,
     contact_rows_state,
@@ -68,7 +69,7 @@ _FIXED_ARRAYS = (
 _WALL_CHUNK_S = 0.2
 
 
-class DdaSolver(DdaReport):
+class DdaSolver(DdaReport, Solver):
     """State and driver of one DDA run (see the module doc).
 
     Raises

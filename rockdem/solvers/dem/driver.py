@@ -38,6 +38,7 @@ from rockdem.core.layout import (
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions import loads as L
 from rockdem.model.model import Model, critical_time_step
+from rockdem.solvers.base import Solver
 from rockdem.solvers.common import check_initial_contacts, contact_arrays, detect_now, piece_grid
 from rockdem.solvers.dem import kernels as K
 from rockdem.solvers.rbsm.cells import DemBonds
@@ -57,7 +58,7 @@ _FIXED_ARRAYS = (
 )  # fmt: skip
 
 
-class DemSolver:
+class DemSolver(Solver):
     """State and driver of one explicit DEM run.
 
     Parameters
