@@ -13,14 +13,21 @@ transfer between steps a linear merge and the contact order deterministic.
     contact point (m), unit normal from B to A, gap (m, negative = overlap), contact length (m),
     force on A (N per m thickness).
 ``chist`` (C, N_CHIST) float64
-    history: normal stress σn (Pa, compression +), shear stress τ (Pa), accumulated shear
-    displacement us (m), viscous normal stress of contact damping σ_v (Pa, last step), then
-    STATE_WIDTH law-specific variables starting at CH_LAW.
+    history: normal stress σn (Pa, compression +), shear stress τ (Pa, N_SHEAR components from
+    CH_TS), accumulated shear displacement us (m, N_SHEAR components from CH_US), viscous normal
+    stress of contact damping σ_v (Pa, last step), then STATE_WIDTH law-specific variables
+    starting at CH_LAW. The shear blocks are vectors in the contact plane, ``DIM - 1``
+    components (one in 2D, where the columns are 0 σn, 1 τ, 2 us, 3 σ_v, 4… law state).
 ``cflag`` (C, N_CFLAG) int8
     contact state (open / stick / slip) and the "failed" flag (peak strength passed).
 """
 
 from __future__ import annotations
+
+#: Spatial dimension of the model; the shear traction and shear displacement of a contact are
+#: vectors of N_SHEAR = DIM - 1 components in the contact plane.
+DIM = 2
+N_SHEAR = DIM - 1
 
 #: Number of float64 per-contact state variables available to a law (beyond the common
 #: normal stress, shear stress, shear displacement, state and failed flag).
@@ -30,9 +37,12 @@ CI_PAIR, CI_VERTEX, CI_FEATURE, CI_KIND, CI_BLOCK_A, CI_BLOCK_B, CI_JOINT = rang
 N_CINT = 7
 CG_PX, CG_PY, CG_NX, CG_NY, CG_GAP, CG_LEN, CG_FX, CG_FY = range(8)
 N_CGEO = 8
-CH_SN, CH_TS, CH_US, CH_SV = range(4)
-CH_LAW = 4
-N_CHIST = 4 + STATE_WIDTH
+CH_SN = 0
+CH_TS = 1  # first of N_SHEAR shear-stress components
+CH_US = CH_TS + N_SHEAR  # first of N_SHEAR shear-displacement components
+CH_SV = CH_US + N_SHEAR
+CH_LAW = CH_SV + 1
+N_CHIST = CH_LAW + STATE_WIDTH
 CF_STATE, CF_FAILED = range(2)
 N_CFLAG = 2
 

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CH_SN, CH_TS, CH_US, N_CFLAG, N_CHIST
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_SN, CH_TS, CH_US, N_CFLAG, N_CHIST
 from rockdem.laws import STATE_WIDTH, JointLaw, get_law
 from rockdem.laws.dispatch import (
     elastic_energy_density,
@@ -48,18 +48,19 @@ def _solve_normal(law_id, prm, chist, cflag, bh, bf, ov, dus, dt, s0, k_cns, ov_
     width = chist.shape[1]
     for k in range(width):
         bh[k] = chist[0, k]
-    bf[0] = cflag[0, 0]
-    bf[1] = cflag[0, 1]
+    bf[0] = cflag[0, CF_STATE]
+    bf[1] = cflag[0, CF_FAILED]
     lo = -math.inf
     hi = math.inf
     d = 0.0
     for it in range(MAX_ITER):
         for k in range(width):
             chist[0, k] = bh[k]
-        cflag[0, 0] = bf[0]
-        cflag[0, 1] = bf[1]
+        cflag[0, CF_STATE] = bf[0]
+        cflag[0, CF_FAILED] = bf[1]
         kn_t, _, _ = tangent_stiffness(law_id, prm, chist, cflag, 0, ov)
-        d = update_traction(law_id, prm, chist, cflag, 0, ov, dus, dt, 1.0)
+        # the test shears along one direction of the contact plane: a one-component increment
+        d = update_traction(law_id, prm, chist, cflag, 0, ov, (dus,), dt, 1.0)
         target = s0 + k_cns * (ov_ref - ov)
         r = chist[0, CH_SN] - target
         scale = abs(target) if abs(target) > 1.0 else 1.0
@@ -98,7 +99,7 @@ def _record(law_id, prm, chist, out, state, flags, cflag, row, ov, t, diss, work
     out[row, O_T] = t
     out[row, O_DISS] = diss
     out[row, O_WORK] = work
-    if cflag[0, 0] != 0:
+    if cflag[0, CF_STATE] != 0:
         out[row, O_ELASTIC] = elastic_energy_density(law_id, prm, chist[0, CH_SN], chist[0, CH_TS])
     else:
         out[row, O_ELASTIC] = 0.0
@@ -108,8 +109,8 @@ def _record(law_id, prm, chist, out, state, flags, cflag, row, ov, t, diss, work
     out[row, O_ITER] = iters
     for k in range(state.shape[1]):
         state[row, k] = chist[0, chist.shape[1] - state.shape[1] + k]
-    flags[row, 0] = cflag[0, 0]
-    flags[row, 1] = cflag[0, 1]
+    flags[row, 0] = cflag[0, CF_STATE]
+    flags[row, 1] = cflag[0, CF_FAILED]
 
 
 @njit(cache=True)
@@ -166,7 +167,7 @@ def _law_row(law, params: dict | None, kw: dict, where: str) -> tuple[JointLaw, 
 def _fresh_contact(failed: bool) -> tuple[np.ndarray, np.ndarray]:
     chist = np.zeros((1, N_CHIST))
     cflag = np.zeros((1, N_CFLAG), np.int8)
-    cflag[0, 1] = 1 if failed else 0
+    cflag[0, CF_FAILED] = 1 if failed else 0
     return chist, cflag
 
 

@@ -93,8 +93,22 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US
 from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
+from rockdem.laws.shear import (
+    ZERO_SHEAR,
+    add_shear_displacement,
+    along_trial,
+    clear_shear,
+    commit_return,
+    commit_trial,
+    shear_is_zero,
+    shear_norm,
+    shear_norm_sq,
+    shear_work,
+    spring_energy,
+    trial_norm,
+)
 
 LAW_ID = 2
 
@@ -389,52 +403,51 @@ def mobilised(prm, sigma, m, away):
 def barton_bandis_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
-    Same arguments as :func:`rockdem.laws.coulomb.coulomb_update`; law state: S_DIL (u_dil, m),
-    S_KAPPA (plastic shear path κ, m). Returns the energy dissipated per unit contact length
-    (J/m²).
+    Same arguments as :func:`rockdem.laws.coulomb.coulomb_update` (``dus``: the shear increment,
+    N_SHEAR components, m); law state: S_DIL (u_dil, m), S_KAPPA (plastic shear path κ, m).
+    The mobilisation runs on the trial's magnitude, the return to Barton's curve is radial,
+    and "riding up" the asperities means shearing away from the mated position (us · τ* ≥ 0).
+    Returns the energy dissipated per unit contact length (J/m²).
     """
     ks = prm[KS]
     u_dil = chist[c, S_DIL]
     kappa = chist[c, S_KAPPA]
     if (
-        cflag[c, 1] != 0
+        cflag[c, CF_FAILED] != 0
         and kappa == 0.0
         and u_dil == 0.0
-        and chist[c, 1] == 0.0
-        and chist[c, 2] == 0.0
+        and shear_is_zero(chist, c, CH_TS)
+        and shear_is_zero(chist, c, CH_US)
     ):
         kappa = UNMATED * prm[DELTA_P]  # born failed: an unmated contact
         chist[c, S_KAPPA] = kappa
     eps = overlap + u_dil
-    us = chist[c, 2] + dus
-    chist[c, 2] = us
-    tau_old = chist[c, 1]
+    add_shear_displacement(chist, c, dus)
     if eps <= 0.0:
-        chist[c, 0] = 0.0
-        chist[c, 1] = 0.0
-        cflag[c, 0] = STATE_OPEN
-        return 0.5 * tau_old * dus + 0.5 * tau_old * tau_old / ks
+        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
+        cflag[c, CF_STATE] = STATE_OPEN
+        return released
     sigma = normal_stress(prm, eps)
-    chist[c, 0] = sigma
-    tau_tr = tau_old + ks * dus
-    d = 1.0 if tau_tr >= 0.0 else -1.0
-    a = abs(tau_tr)
+    chist[c, CH_SN] = sigma
+    a = trial_norm(chist, c, ks, dus)
     m_tr = kappa + a / ks
-    ang, dil = mobilised(prm, sigma, m_tr, us * d >= 0.0)
+    away = along_trial(chist, c, CH_US, ks, dus, a) >= 0.0
+    ang, dil = mobilised(prm, sigma, m_tr, away)
     tau_lim = sigma * math.tan(ang)
     if a <= tau_lim:
-        chist[c, 1] = tau_tr
-        cflag[c, 0] = STATE_STICK
+        commit_trial(chist, c, ks, dus)
+        cflag[c, CF_STATE] = STATE_STICK
         return 0.0
-    tau_new = d * tau_lim
+    t_old = along_trial(chist, c, CH_TS, ks, dus, a)  # old traction along the trial's direction
+    old_sq = shear_norm_sq(chist, c, CH_TS)
+    work, new_sq = commit_return(chist, c, ks, dus, a, tau_lim)
     chist[c, S_KAPPA] = m_tr - tau_lim / ks
     if m_tr >= prm[DELTA_P]:
-        cflag[c, 1] = 1
-    dissipated = 0.5 * (tau_old + tau_new) * dus - (tau_new * tau_new - tau_old * tau_old) / (
-        2.0 * ks
-    )
+        cflag[c, CF_FAILED] = 1
+    dissipated = work - (new_sq - old_sq) / (2.0 * ks)
     if dil != 0.0:
-        t_old = d * tau_old
         if t_old < 0.0:
             t_old = 0.0
         dm = m_tr - (kappa + t_old / ks)
@@ -446,8 +459,7 @@ def barton_bandis_update(prm, chist, cflag, c, overlap, dus):
             # exact at constant normal load, as the Coulomb law counts it).
             dissipated -= sigma * (u_new - u_dil)
             chist[c, S_DIL] = u_new
-    chist[c, 1] = tau_new
-    cflag[c, 0] = STATE_SLIP
+    cflag[c, CF_STATE] = STATE_SLIP
     return dissipated
 
 
@@ -464,10 +476,10 @@ def barton_bandis_tangent(prm, chist, cflag, c, overlap):
     continuing in the direction of the current shear stress."""
     eps = overlap + chist[c, S_DIL]
     sigma = normal_stress(prm, eps)
-    tau = chist[c, 1]
-    d = 1.0 if tau >= 0.0 else -1.0
-    m = chist[c, S_KAPPA] + abs(tau) / prm[KS]
-    ang, _ = mobilised(prm, sigma, m, chist[c, 2] * d >= 0.0)
+    a = shear_norm(chist, c, CH_TS)
+    m = chist[c, S_KAPPA] + a / prm[KS]
+    away = along_trial(chist, c, CH_US, 0.0, ZERO_SHEAR, a) >= 0.0
+    ang, _ = mobilised(prm, sigma, m, away)
     return normal_tangent(prm, eps), prm[KS], sigma * math.tan(ang)
 
 

@@ -17,7 +17,8 @@ construction with its own parameters (c_r, φ_r1, φ_r2, σ_tr); by default a si
 
     σn < −T            → the joint opens (σn = τ = 0) and a bonded joint fails for good
     |τ_trial| ≤ τ_max  → elastic; τ_max = τ_p (intact) or τ_r (failed)
-    |τ_trial| > τ_max  → slip at τ_max; on first failure the strength drops to τ_r (and T → T_r)
+    |τ_trial| > τ_max  → slip, radial return τ = τ_max τ_trial/|τ_trial|; on first failure the
+                          strength drops to τ_r (and T → T_r)
     while slipping on the low-stress line (σn < σt of the active envelope) and |us| < u_cs:
         Δu_dil = |Δus_plastic| tan ψ  (no dilation on the high-stress line: asperities shear)
 
@@ -42,8 +43,19 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
+from rockdem.laws.shear import (
+    add_shear_displacement,
+    clear_shear,
+    commit_return,
+    commit_trial,
+    shear_norm,
+    shear_norm_sq,
+    shear_work,
+    spring_energy,
+    trial_norm,
+)
 
 LAW_ID = 1
 
@@ -230,55 +242,50 @@ def envelope(prm, sigma, failed):
 def bilinear_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
-    Same arguments and return value as :func:`rockdem.laws.coulomb.coulomb_update`: column
-    CH_LAW holds the accumulated dilation (m); returns the energy dissipated per unit contact
-    length (J/m²).
+    Same arguments and return value as :func:`rockdem.laws.coulomb.coulomb_update` (``dus``: the
+    shear increment, N_SHEAR components, m): column CH_LAW holds the accumulated dilation (m);
+    returns the energy dissipated per unit contact length (J/m²).
     """
     kn = prm[KN]
     ks = prm[KS]
-    failed = cflag[c, 1]
+    failed = cflag[c, CF_FAILED]
     ten = prm[TENSION_R] if failed else prm[TENSION]
     u_dil = chist[c, CH_LAW]
     sigma = kn * (overlap + u_dil)
-    us = chist[c, 2] + dus
-    chist[c, 2] = us
-    tau_old = chist[c, 1]
+    add_shear_displacement(chist, c, dus)
     if sigma < -ten:
-        sigma_old = chist[c, 0]
-        cflag[c, 1] = 1
-        chist[c, 0] = 0.0
-        chist[c, 1] = 0.0
-        cflag[c, 0] = STATE_OPEN
-        released = 0.5 * tau_old * dus + 0.5 * tau_old * tau_old / ks
+        sigma_old = chist[c, CH_SN]
+        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+        cflag[c, CF_FAILED] = 1
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
+        cflag[c, CF_STATE] = STATE_OPEN
         if sigma_old < 0.0:
             released += 0.5 * sigma_old * sigma_old / kn
         return released
-    tau_trial = tau_old + ks * dus
+    trial = trial_norm(chist, c, ks, dus)
     tau_max, low = envelope(prm, sigma, failed)
-    if abs(tau_trial) <= tau_max:
-        chist[c, 1] = tau_trial
-        chist[c, 0] = sigma
-        cflag[c, 0] = STATE_STICK
+    if trial <= tau_max:
+        commit_trial(chist, c, ks, dus)
+        chist[c, CH_SN] = sigma
+        cflag[c, CF_STATE] = STATE_STICK
         return 0.0
-    plastic = (abs(tau_trial) - tau_max) / ks
-    direction = 1.0 if tau_trial > 0.0 else -1.0
+    plastic = (trial - tau_max) / ks
     tau_new = tau_max
     if not failed:
-        cflag[c, 1] = 1
+        cflag[c, CF_FAILED] = 1
         tau_r, low = envelope(prm, sigma, 1)
         tau_new = tau_r if tau_r < tau_max else tau_max
-    tau_new *= direction
-    dissipated = 0.5 * (tau_old + tau_new) * dus - (tau_new * tau_new - tau_old * tau_old) / (
-        2.0 * ks
-    )
+    old_sq = shear_norm_sq(chist, c, CH_TS)
+    work, new_sq = commit_return(chist, c, ks, dus, trial, tau_new)
+    dissipated = work - (new_sq - old_sq) / (2.0 * ks)
     tan_psi = prm[TAN_PSI]
-    if tan_psi > 0.0 and low and abs(us) < prm[U_CS]:
+    if tan_psi > 0.0 and low and shear_norm(chist, c, CH_US) < prm[U_CS]:
         d_dil = plastic * tan_psi
         chist[c, CH_LAW] = u_dil + d_dil
         dissipated -= sigma * d_dil
-    chist[c, 1] = tau_new
-    chist[c, 0] = sigma
-    cflag[c, 0] = STATE_SLIP
+    chist[c, CH_SN] = sigma
+    cflag[c, CF_STATE] = STATE_SLIP
     return dissipated
 
 
@@ -287,5 +294,5 @@ def bilinear_tangent(prm, chist, cflag, c, overlap):
     """(kn, ks, τ_max): the elastic stiffnesses and the strength of the active envelope at the
     normal stress of the current overlap (τ_max ≥ 0)."""
     sigma = prm[KN] * (overlap + chist[c, CH_LAW])
-    tmax, _ = envelope(prm, sigma, cflag[c, 1])
+    tmax, _ = envelope(prm, sigma, cflag[c, CF_FAILED])
     return prm[KN], prm[KS], tmax

@@ -57,8 +57,21 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US, N_SHEAR
 from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
+from rockdem.laws.shear import (
+    add_shear_displacement,
+    along_increment,
+    clear_shear,
+    increment_norm,
+    shear_component,
+    shear_is_zero,
+    shear_norm,
+    shear_work,
+    spring_energy,
+    trial_norm,
+    unit,
+)
 
 LAW_ID = 3
 
@@ -294,84 +307,115 @@ def bounding_friction(prm, up):
 
 # --------------------------------------------------------------------------- update
 @njit(cache=True, inline="always")
+def _spring(chist, c, ks):
+    """τ²/(2 ks) of the row's shear traction (J/m²); 0 for a zero stiffness (σn = 0, es > 0)."""
+    return spring_energy(chist, c, ks) if ks > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _new_component(chist, c, i, k, dus, grow, cap, norm, tmax):
+    """(τ_old, τ_new) of component ``i``: τ_new = τ_old + k Δus_i (``grow``), then radially
+    returned to |τ| = tmax when the new traction's norm ``norm`` exceeds it (``cap``)."""
+    t_old = chist[c, CH_TS + i]
+    t = t_old + k * shear_component(dus, i) if grow else t_old
+    if cap:
+        t = tmax * unit(t, norm)
+    return t_old, t
+
+
+@njit(cache=True, inline="always")
 def cy_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
-    Law state: S_DIL (u_dil, m), S_UP (up, m), S_R (r), S_DIR (last direction). Returns the
-    energy dissipated per unit contact length (J/m²).
+    ``dus``: the shear increment (N_SHEAR components, m). Shear runs along the increment's
+    direction d = Δus/|Δus|: τm = σn tan φm along d, F from the old traction's component along
+    d, Δτ = F ks Δus, then a radial return onto |τ| ≤ σn tan φm. Law state: S_DIL (u_dil, m),
+    S_UP (up, m), S_R (r), S_DIR (last direction). S_DIR is the sign of the last increment,
+    a one-component memory: with N_SHEAR > 1 the reversal test would need the last direction
+    as a vector (N_SHEAR state columns). Returns the energy dissipated per unit contact length
+    (J/m²).
     """
     u_dil = chist[c, S_DIL]
     up = chist[c, S_UP]
     r = chist[c, S_R]
     last = chist[c, S_DIR]
-    tau_old = chist[c, 1]
     if (
-        cflag[c, 1] != 0
+        cflag[c, CF_FAILED] != 0
         and up == 0.0
         and u_dil == 0.0
         and last == 0.0
-        and tau_old == 0.0
-        and chist[c, 2] == 0.0
+        and shear_is_zero(chist, c, CH_TS)
+        and shear_is_zero(chist, c, CH_US)
     ):
         up = UNMATED * prm[ROUGH]
         chist[c, S_UP] = up
-    ks_old = shear_stiffness(prm, chist[c, 0])
+    ks_old = shear_stiffness(prm, chist[c, CH_SN])
     eps = overlap + u_dil
-    chist[c, 2] += dus
+    add_shear_displacement(chist, c, dus)
     if eps <= 0.0:
-        chist[c, 0] = 0.0
-        chist[c, 1] = 0.0
-        cflag[c, 0] = STATE_OPEN
-        return 0.5 * tau_old * dus + _shear_energy(tau_old, ks_old)
+        released = shear_work(chist, c, dus) + _spring(chist, c, ks_old)
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
+        cflag[c, CF_STATE] = STATE_OPEN
+        return released
     sigma = normal_stress(prm, eps)
     ks = shear_stiffness(prm, sigma)
     phi_m = bounding_friction(prm, up)
     tmax = sigma * math.tan(phi_m)
-    if dus == 0.0:
-        tau_new = tau_old
-        if tau_new > tmax:
-            tau_new = tmax
-        elif tau_new < -tmax:
-            tau_new = -tmax
-        dup = (abs(tau_old) - abs(tau_new)) / ks if ks > 0.0 else 0.0
-    else:
-        d = 1.0 if dus > 0.0 else -1.0
+    moved = increment_norm(dus)
+    a_old = shear_norm(chist, c, CH_TS)
+    e_old = _spring(chist, c, ks_old)
+    grow = moved != 0.0
+    k = 0.0
+    if grow:
+        d = unit(shear_component(dus, 0), moved)  # 2D: the sign of the increment
         if last != 0.0 and d != last:
-            r = tau_old / (d * tmax) if tmax > 0.0 else 0.0
+            r = along_increment(chist, c, dus, moved) / tmax if tmax > 0.0 else 0.0
             if r > R_MAX:
                 r = R_MAX
             chist[c, S_R] = r
         chist[c, S_DIR] = d
         if tmax > 0.0:
-            f = (1.0 - tau_old / (d * tmax)) / (1.0 - r)
+            f = (1.0 - along_increment(chist, c, dus, moved) / tmax) / (1.0 - r)
             if f < 0.0:
                 f = 0.0
             elif f > 1.0:
                 f = 1.0
         else:
             f = 0.0
-        tau_new = tau_old + f * ks * dus
-        if d * tau_new > tmax:
-            tau_new = d * tmax
-        elif d * tau_new < -tmax:
-            tau_new = -d * tmax
-        dup = abs(dus) - d * (tau_new - tau_old) / ks if ks > 0.0 else abs(dus)
+        k = f * ks
+        a_new = trial_norm(chist, c, k, dus)
+    else:
+        a_new = a_old
+    cap = a_new > tmax
+    # τ_new component by component (no array): the work of the increment and the traction
+    # change along the increment's direction.
+    du = shear_component(dus, 0)
+    t_old, t_new = _new_component(chist, c, 0, k, dus, grow, cap, a_new, tmax)
+    work = 0.5 * (t_old + t_new) * du
+    turn = unit(du, moved) * (t_new - t_old)
+    chist[c, CH_TS] = t_new
+    for q in range(1, N_SHEAR):
+        du = shear_component(dus, q)
+        t_old, t_new = _new_component(chist, c, q, k, dus, grow, cap, a_new, tmax)
+        work += 0.5 * (t_old + t_new) * du
+        turn += unit(du, moved) * (t_new - t_old)
+        chist[c, CH_TS + q] = t_new
+    if grow:
+        dup = moved - turn / ks if ks > 0.0 else moved
+    else:
+        dup = (a_old - shear_norm(chist, c, CH_TS)) / ks if ks > 0.0 else 0.0
     if dup < 0.0:
         dup = 0.0
     chist[c, S_UP] = up + dup
-    dissipated = (
-        0.5 * (tau_old + tau_new) * dus
-        - _shear_energy(tau_new, ks)
-        + _shear_energy(tau_old, ks_old)
-    )
+    dissipated = work - _spring(chist, c, ks) + e_old
     i = phi_m - prm[PHI]
     if i > 0.0 and dup > 0.0:
         d_dil = math.tan(i) * dup
         chist[c, S_DIL] = u_dil + d_dil
         dissipated -= sigma * d_dil  # stored in the normal spring (as in the Coulomb law)
-    chist[c, 0] = sigma
-    chist[c, 1] = tau_new
-    cflag[c, 0] = STATE_SLIP if dup > 0.5 * abs(dus) and dup > 0.0 else STATE_STICK
+    chist[c, CH_SN] = sigma
+    cflag[c, CF_STATE] = STATE_SLIP if dup > 0.5 * moved and dup > 0.0 else STATE_STICK
     return dissipated
 
 
@@ -390,13 +434,13 @@ def cy_tangent(prm, chist, cflag, c, overlap):
     sigma = normal_stress(prm, eps)
     ks = shear_stiffness(prm, sigma)
     tmax = sigma * math.tan(bounding_friction(prm, chist[c, S_UP]))
-    tau = chist[c, 1]
-    d = 1.0 if tau >= 0.0 else -1.0
+    a = shear_norm(chist, c, CH_TS)
+    d = unit(chist[c, CH_TS], a)  # 2D: the sign of τ (see cy_update on S_DIR)
     last = chist[c, S_DIR]
     if last != 0.0 and last != d:
         f = 1.0  # continuing along τ reverses the last increment: elastic restart
     elif tmax > 0.0:
-        f = (1.0 - abs(tau) / tmax) / (1.0 - chist[c, S_R])
+        f = (1.0 - a / tmax) / (1.0 - chist[c, S_R])
         if f < 0.0:
             f = 0.0
         elif f > 1.0:

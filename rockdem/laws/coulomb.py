@@ -6,9 +6,12 @@ Tractions per unit contact length (2D, unit thickness) or area (3D), compression
     τ_trial = τ + ks Δus                         Δus: shear displacement increment (m)
     σn < −T            → the joint opens: σn = τ = 0, and a bonded joint fails (peak passed)
     |τ_trial| ≤ τ_max  → elastic (stick), τ_max = c + σn tan φ
-    |τ_trial| > τ_max  → slip: τ = sign(τ_trial) τ_max; on first failure the strength drops to the
-                          residual envelope τ_r = c_r + σn tan φ_r (and T → T_r)
+    |τ_trial| > τ_max  → slip, radial return: τ = τ_max τ_trial/|τ_trial|; on first failure the
+                          strength drops to the residual envelope τ_r = c_r + σn tan φ_r (T → T_r)
     while slipping and |us| < u_cs:  Δu_dil = |Δus_plastic| tan ψ
+
+τ, us and Δus are vectors in the contact plane (:mod:`rockdem.laws.shear`; one component in
+2D, where the radial return is τ = sign(τ_trial) τ_max).
 
 The normal stress is a function of the current overlap (path independent, so normal contact is
 exactly conservative); the shear stress is incremental as in UDEC (Cundall 1971; Itasca UDEC
@@ -31,8 +34,19 @@ import math
 import numpy as np
 from numba import njit
 
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
+from rockdem.laws.shear import (
+    add_shear_displacement,
+    clear_shear,
+    commit_return,
+    commit_trial,
+    shear_norm,
+    shear_norm_sq,
+    shear_work,
+    spring_energy,
+    trial_norm,
+)
 
 LAW_ID = 0
 
@@ -117,17 +131,18 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
     prm : (PARAM_WIDTH,) float64
         Packed parameter row (see module constants).
     chist : (C, N_CHIST) float64
-        Contact history (see :mod:`rockdem.core.layout`): σn (Pa, compression +), τ (Pa),
-        accumulated shear displacement us (m), then law state; column CH_LAW holds the
-        accumulated dilation u_dil (m). Updated in place for row ``c``.
-    cflag : (C, 2) int8
+        Contact history (see :mod:`rockdem.core.layout`): σn (Pa, compression +), the shear
+        traction τ (Pa, N_SHEAR components from CH_TS), the accumulated shear displacement us
+        (m, N_SHEAR components from CH_US), then law state; column CH_LAW holds the accumulated
+        dilation u_dil (m). Updated in place for row ``c``.
+    cflag : (C, N_CFLAG) int8
         Contact state (open / stick / slip) and "peak passed" flag; updated in place.
     c : int
         Contact row.
     overlap : float
         Current normal overlap un = −gap (m); negative when the contact is open.
-    dus : float
-        Shear displacement increment of this step (m), signed along the contact tangent.
+    dus : tuple of N_SHEAR floats (or a float when N_SHEAR = 1)
+        Shear displacement increment of this step (m) in the contact plane.
 
     Returns
     -------
@@ -136,61 +151,56 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
     """
     kn = prm[KN]
     ks = prm[KS]
-    failed = cflag[c, 1]
+    failed = cflag[c, CF_FAILED]
     tan_phi, coh, ten = strength(prm, failed)
     u_dil = chist[c, CH_LAW]
     sigma = kn * (overlap + u_dil)
-    us = chist[c, 2] + dus
-    chist[c, 2] = us
-    tau_old = chist[c, 1]
+    add_shear_displacement(chist, c, dus)
     if sigma < -ten:
         # Opening beyond the tensile strength breaks a bonded joint for good. The shear spring
         # unloads: its energy and the trapezoid work of this step's increment are dissipated,
         # as is any tensile energy the bond held.
-        sigma_old = chist[c, 0]
-        cflag[c, 1] = 1
-        chist[c, 0] = 0.0
-        chist[c, 1] = 0.0
-        cflag[c, 0] = STATE_OPEN
-        released = 0.5 * tau_old * dus + 0.5 * tau_old * tau_old / ks
+        sigma_old = chist[c, CH_SN]
+        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+        cflag[c, CF_FAILED] = 1
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
+        cflag[c, CF_STATE] = STATE_OPEN
         if sigma_old < 0.0:
             released += 0.5 * sigma_old * sigma_old / kn
         return released
-    tau_trial = tau_old + ks * dus
+    trial = trial_norm(chist, c, ks, dus)
     tau_max = coh + sigma * tan_phi
     if tau_max < 0.0:
         tau_max = 0.0
-    if abs(tau_trial) <= tau_max:
-        chist[c, 1] = tau_trial
-        chist[c, 0] = sigma
-        cflag[c, 0] = STATE_STICK
+    if trial <= tau_max:
+        commit_trial(chist, c, ks, dus)
+        chist[c, CH_SN] = sigma
+        cflag[c, CF_STATE] = STATE_STICK
         return 0.0
-    # Slip: return to the yield surface, dropping to residual strength on first failure.
-    plastic = (abs(tau_trial) - tau_max) / ks
-    direction = 1.0 if tau_trial > 0.0 else -1.0
+    # Slip: radial return to the yield surface, dropping to residual strength on first failure.
+    plastic = (trial - tau_max) / ks
     tau_new = tau_max
     if not failed:
-        cflag[c, 1] = 1
+        cflag[c, CF_FAILED] = 1
         tau_new = prm[COHESION_R] + sigma * prm[TAN_PHI_R]
         if tau_new < 0.0:
             tau_new = 0.0
         if tau_new > tau_max:
             tau_new = tau_max
-    tau_new *= direction
+    old_sq = shear_norm_sq(chist, c, CH_TS)
+    work, new_sq = commit_return(chist, c, ks, dus, trial, tau_new)
     # Work of the relative displacement on the contact over the step (trapezoid, second order)
     # minus the change of the shear spring's energy: exact for steady sliding (τ_max Δus), zero
     # for an elastic step, and the released energy when the strength drops (σn falling, or the
     # first failure).
-    dissipated = 0.5 * (tau_old + tau_new) * dus - (tau_new * tau_new - tau_old * tau_old) / (
-        2.0 * ks
-    )
+    dissipated = work - (new_sq - old_sq) / (2.0 * ks)
     tan_psi = prm[TAN_PSI]
-    if tan_psi > 0.0 and abs(us) < prm[U_CS]:
+    if tan_psi > 0.0 and shear_norm(chist, c, CH_US) < prm[U_CS]:
         d_dil = plastic * tan_psi
         chist[c, CH_LAW] = u_dil + d_dil
         # Work done against the normal stress is stored in the normal spring, not dissipated.
         dissipated -= sigma * d_dil
-    chist[c, 1] = tau_new
-    chist[c, 0] = sigma
-    cflag[c, 0] = STATE_SLIP
+    chist[c, CH_SN] = sigma
+    cflag[c, CF_STATE] = STATE_SLIP
     return dissipated

@@ -1,7 +1,10 @@
 """The one compiled switch from a contact's law id to its evaluator.
 
-Adding a law means adding its file and one branch in each function here; a scene that uses only
-Coulomb takes the first branch every time, so laws it does not use cost nothing but a
+Adding a law means adding its file, its registry line (:mod:`rockdem.laws`) and one branch in
+each function here that the law provides: numba compiles calls statically, so the switch from a
+runtime law id to a law's function has to be written out (a table of first-class functions
+would make every call indirect and stop the inlining into the contact loop). A scene that uses
+only Coulomb takes the first branch every time, so laws it does not use cost nothing but a
 predictable comparison. ``update_traction`` is inlined into the contact loop (numba
 ``inline="always"``) with every law's update behind the Coulomb branch; the nonlinear laws'
 elastic energy is one out-of-line call behind the Coulomb branch of ``elastic_energy_density``
@@ -12,9 +15,13 @@ Entry points (all ``@njit``, callable from any solver kernel; none allocates or 
 ``update_traction(law_id, prm, chist, cflag, c, overlap, dus, dt, length) -> dissipated``
     Explicit update of contact ``c``'s tractions and law state for one step (the DEM traction
     update; an implicit solver calls it once a step has converged to commit the state — on a
-    copy of the row while iterating, since it updates the row in place).
+    copy of the row while iterating, since it updates the row in place). ``dus`` is the shear
+    displacement increment, a vector in the contact plane: a tuple of N_SHEAR floats (m), or a
+    float when N_SHEAR = 1 (2D); the shear traction and displacement are the N_SHEAR-column
+    blocks CH_TS and CH_US of the row (:mod:`rockdem.laws.shear`).
 ``elastic_energy_density(law_id, prm, sn, ts) -> J/m²``
-    Energy stored in the contact springs at normal stress ``sn`` and shear stress ``ts``.
+    Energy stored in the contact springs at normal stress ``sn`` and shear stress magnitude
+    ``ts`` = |τ| (only τ² enters: a signed component in 2D gives the same).
 ``tangent_stiffness(law_id, prm, chist, cflag, c, overlap) -> (kn_t, ks_t, tau_limit)``
     What an implicit solver (DDA) assembles for contact ``c`` at the trial ``overlap`` (m),
     without changing any state:
@@ -24,8 +31,9 @@ Entry points (all ``@njit``, callable from any solver kernel; none allocates or 
       for the linear laws; the continuously yielding law with en > 0 has kn = 0 at σn = 0 — use
       the secant σn/un of the predicted overlap there);
     * ``ks_t`` (Pa/m): shear stiffness of a locked contact (no slip) for shear continuing in the
-      direction of the current shear stress — the elastic ks for every law except the
-      continuously yielding one, whose tangent F ks already includes its gradual yielding;
+      direction of the current shear stress (isotropic in the contact plane) — the elastic ks
+      for every law except the continuously yielding one, whose tangent F ks already includes
+      its gradual yielding;
     * ``tau_limit`` (Pa, ≥ 0): the shear stress at which the contact slides at that overlap
       and the current state — Coulomb/bilinear: the active envelope; Barton–Bandis: σn tan φ_mob
       at the current mobilisation (it hardens/softens with slip, so it is a strength for this
@@ -50,7 +58,7 @@ import math
 
 from numba import njit
 
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_FAILED, CH_LAW
 from rockdem.laws.barton_bandis import LAW_ID as BARTON_BANDIS_ID
 from rockdem.laws.barton_bandis import (
     barton_bandis_aperture,
@@ -93,8 +101,8 @@ def update_traction(law_id, prm, chist, cflag, c, overlap, dus, dt, length):
         Contact history and flags, row ``c`` updated in place.
     overlap : float
         Normal overlap −gap (m).
-    dus : float
-        Shear displacement increment (m) over the step.
+    dus : tuple of N_SHEAR floats, or float when N_SHEAR = 1
+        Shear displacement increment (m) over the step, in the contact plane.
     dt : float
         Step (s): rate-dependent laws use the slip rate dus / dt.
     length : float
@@ -149,7 +157,7 @@ def _other_energy(law_id, prm, sn, ts):
 @njit(cache=True)
 def _coulomb_tangent(prm, chist, cflag, c, overlap):
     sigma = prm[KN] * (overlap + chist[c, CH_LAW])
-    if cflag[c, 1]:
+    if cflag[c, CF_FAILED]:
         tmax = prm[COHESION_R] + sigma * prm[TAN_PHI_R]
     else:
         tmax = prm[COHESION] + sigma * prm[TAN_PHI]

@@ -61,8 +61,22 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CH_LAW
+from rockdem.core.layout import CF_STATE, CH_LAW, CH_SN, CH_TS, N_SHEAR
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
+from rockdem.laws.shear import (
+    add_shear_displacement,
+    along_trial,
+    clear_shear,
+    commit_return,
+    commit_trial,
+    increment_norm,
+    shear_component,
+    shear_norm_sq,
+    shear_work,
+    spring_energy,
+    trial_norm,
+    unit,
+)
 
 LAW_ID = 4
 
@@ -282,7 +296,10 @@ def solve_stress(x_tr, ln_k, y_guess):
 @njit(cache=True, inline="always")
 def rate_state_update(prm, chist, cflag, c, overlap, dus, dt):
     """Update the tractions of contact ``c`` for one step of Δt = ``dt`` (see the module
-    docstring); returns the energy dissipated per unit contact length (J/m²)."""
+    docstring); ``dus`` is the shear increment (N_SHEAR components, m). The slip rate solves
+    the scalar problem on the trial's magnitude, the traction returns radially along the trial
+    (S_V: the slip rate along it, signed by the trial's sign in 2D). Returns the energy
+    dissipated per unit contact length (J/m²)."""
     ks = prm[KS]
     theta = chist[c, S_THETA]
     if theta <= 0.0:
@@ -291,31 +308,35 @@ def rate_state_update(prm, chist, cflag, c, overlap, dus, dt):
     if theta2 <= 0.0:
         theta2 = prm[THETA2_0]
     sigma = prm[KN] * overlap
-    chist[c, 2] += dus
-    tau_old = chist[c, 1]
+    add_shear_displacement(chist, c, dus)
     if sigma <= 0.0:
-        chist[c, 0] = 0.0
-        chist[c, 1] = 0.0
+        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
         chist[c, S_THETA] = theta
         chist[c, S_THETA2] = theta2
         chist[c, S_V] = 0.0
-        cflag[c, 0] = STATE_OPEN
-        return 0.5 * tau_old * dus + 0.5 * tau_old * tau_old / ks
-    tau_tr = tau_old + ks * dus
+        cflag[c, CF_STATE] = STATE_OPEN
+        return released
+    a_tr = trial_norm(chist, c, ks, dus)
     a = prm[A]
     sa = sigma * a
-    x_tr = abs(tau_tr) / sa
+    x_tr = a_tr / sa
     v = 0.0
-    tau_new = tau_tr
+    old_sq = shear_norm_sq(chist, c, CH_TS)
     if x_tr > 0.0 and dt > 0.0:
         psi_a = state_psi(prm, theta, theta2) / a
         # K = ks Δt / (σn a C),  C = exp(Ψ/a) / (2 V0)
         ln_k = math.log(ks * dt * 2.0 * prm[V0] / sa) - psi_a
-        s = 1.0 if tau_tr > 0.0 else -1.0
-        y = solve_stress(x_tr, ln_k, s * tau_old / sa)
-        tau_new = s * sa * y
+        s = 1.0
+        if N_SHEAR == 1:
+            s = unit(chist[c, CH_TS] + ks * shear_component(dus, 0), a_tr)
+        y = solve_stress(x_tr, ln_k, along_trial(chist, c, CH_TS, ks, dus, a_tr) / sa)
+        work, new_sq = commit_return(chist, c, ks, dus, a_tr, sa * y)
         # V = 2 V0 sinh(y) e^(−Ψ/a), from the friction law itself (no cancellation)
         v = s * math.exp(math.log(2.0 * prm[V0]) + _ln_sinh(y) - psi_a) if y > 0.0 else 0.0
+    else:
+        work, new_sq = commit_trial(chist, c, ks, dus)
     slip_law = prm[SLIP_LAW] != 0.0
     chist[c, S_THETA] = evolve(theta, v, dt, prm[DC], slip_law)
     if prm[B2] > 0.0:
@@ -323,11 +344,11 @@ def rate_state_update(prm, chist, cflag, c, overlap, dus, dt):
     else:
         chist[c, S_THETA2] = theta2
     chist[c, S_V] = v
-    chist[c, 0] = sigma
-    chist[c, 1] = tau_new
+    chist[c, CH_SN] = sigma
     slip = abs(v) * dt
-    cflag[c, 0] = STATE_SLIP if slip > 0.0 and slip >= 0.5 * abs(dus) else STATE_STICK
-    return 0.5 * (tau_old + tau_new) * dus - (tau_new * tau_new - tau_old * tau_old) / (2.0 * ks)
+    moved = increment_norm(dus)
+    cflag[c, CF_STATE] = STATE_SLIP if slip > 0.0 and slip >= 0.5 * moved else STATE_STICK
+    return work - (new_sq - old_sq) / (2.0 * ks)
 
 
 @njit(cache=True)
