@@ -79,6 +79,7 @@ OWN_FILES = [
     "rockdem/laws/bilinear_coulomb.py",
     "rockdem/laws/continuously_yielding.py",
     "rockdem/laws/rate_state.py",
+    "rockdem/laws/shear.py",
     "rockdem/lab/__init__.py",
     "rockdem/lab/driver.py",
     "rockdem/lab/dem.py",

@@ -43,19 +43,10 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_US
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
-from rockdem.laws.shear import (
-    add_shear_displacement,
-    clear_shear,
-    commit_return,
-    commit_trial,
-    shear_norm,
-    shear_norm_sq,
-    shear_work,
-    spring_energy,
-    trial_norm,
-)
+from rockdem.laws.coulomb import break_open, slide
+from rockdem.laws.shear import add_shear_displacement, commit_trial, shear_norm, trial_norm
 
 LAW_ID = 1
 
@@ -254,15 +245,7 @@ def bilinear_update(prm, chist, cflag, c, overlap, dus):
     sigma = kn * (overlap + u_dil)
     add_shear_displacement(chist, c, dus)
     if sigma < -ten:
-        sigma_old = chist[c, CH_SN]
-        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
-        cflag[c, CF_FAILED] = 1
-        chist[c, CH_SN] = 0.0
-        clear_shear(chist, c)
-        cflag[c, CF_STATE] = STATE_OPEN
-        if sigma_old < 0.0:
-            released += 0.5 * sigma_old * sigma_old / kn
-        return released
+        return break_open(chist, cflag, c, dus, kn, ks)
     trial = trial_norm(chist, c, ks, dus)
     tau_max, low = envelope(prm, sigma, failed)
     if trial <= tau_max:
@@ -276,9 +259,7 @@ def bilinear_update(prm, chist, cflag, c, overlap, dus):
         cflag[c, CF_FAILED] = 1
         tau_r, low = envelope(prm, sigma, 1)
         tau_new = tau_r if tau_r < tau_max else tau_max
-    old_sq = shear_norm_sq(chist, c, CH_TS)
-    work, new_sq = commit_return(chist, c, ks, dus, trial, tau_new)
-    dissipated = work - (new_sq - old_sq) / (2.0 * ks)
+    dissipated = slide(chist, c, ks, dus, trial, tau_new)
     tan_psi = prm[TAN_PSI]
     if tan_psi > 0.0 and low and shear_norm(chist, c, CH_US) < prm[U_CS]:
         d_dil = plastic * tan_psi

@@ -313,6 +313,16 @@ def _spring(chist, c, ks):
 
 
 @njit(cache=True, inline="always")
+def _direction_code(first, norm):
+    """What S_DIR remembers of a direction whose first component is ``first`` (the vector's
+    norm ``norm``): its sign ±1 — in 2D the direction itself; with N_SHEAR > 1 a stand-in (the
+    sign of the first component) until the law keeps the last direction as a vector."""
+    if N_SHEAR == 1:
+        return unit(first, norm)
+    return 1.0 if first >= 0.0 else -1.0
+
+
+@njit(cache=True, inline="always")
 def _new_component(chist, c, i, k, dus, grow, cap, norm, tmax):
     """(τ_old, τ_new) of component ``i``: τ_new = τ_old + k Δus_i (``grow``), then radially
     returned to |τ| = tmax when the new traction's norm ``norm`` exceeds it (``cap``)."""
@@ -368,7 +378,7 @@ def cy_update(prm, chist, cflag, c, overlap, dus):
     grow = moved != 0.0
     k = 0.0
     if grow:
-        d = unit(shear_component(dus, 0), moved)  # 2D: the sign of the increment
+        d = _direction_code(shear_component(dus, 0), moved)
         if last != 0.0 and d != last:
             r = along_increment(chist, c, dus, moved) / tmax if tmax > 0.0 else 0.0
             if r > R_MAX:
@@ -435,7 +445,7 @@ def cy_tangent(prm, chist, cflag, c, overlap):
     ks = shear_stiffness(prm, sigma)
     tmax = sigma * math.tan(bounding_friction(prm, chist[c, S_UP]))
     a = shear_norm(chist, c, CH_TS)
-    d = unit(chist[c, CH_TS], a)  # 2D: the sign of τ (see cy_update on S_DIR)
+    d = _direction_code(chist[c, CH_TS], a)
     last = chist[c, S_DIR]
     if last != 0.0 and last != d:
         f = 1.0  # continuing along τ reverses the last increment: elastic restart

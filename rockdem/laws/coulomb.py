@@ -123,6 +123,41 @@ def strength(prm, failed):
 
 
 @njit(cache=True, inline="always")
+def break_open(chist, cflag, c, dus, kn, ks):
+    """Open contact ``c`` past its tensile strength (linear springs kn, ks in Pa/m); return the
+    energy released per unit length (J/m²). Shared by the Coulomb and bilinear laws.
+
+    Opening beyond the tensile strength breaks a bonded joint for good. The shear spring
+    unloads: its energy and the trapezoid work of this step's increment are dissipated, as is
+    any tensile energy the bond held.
+    """
+    sigma_old = chist[c, CH_SN]
+    released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+    cflag[c, CF_FAILED] = 1
+    chist[c, CH_SN] = 0.0
+    clear_shear(chist, c)
+    cflag[c, CF_STATE] = STATE_OPEN
+    if sigma_old < 0.0:
+        released += 0.5 * sigma_old * sigma_old / kn
+    return released
+
+
+@njit(cache=True, inline="always")
+def slide(chist, c, ks, dus, trial, tau_new):
+    """Slip of contact ``c``: radial return of the trial traction (norm ``trial``, Pa) to the
+    strength ``tau_new`` (Pa); return the dissipated energy per unit length (J/m²).
+
+    Work of the relative displacement on the contact over the step (trapezoid, second order)
+    minus the change of the shear spring's energy: exact for steady sliding (τ_max Δus), zero
+    for an elastic step, and the released energy when the strength drops (σn falling, or the
+    first failure). Shared by the Coulomb and bilinear laws.
+    """
+    old_sq = shear_norm_sq(chist, c, CH_TS)
+    work, new_sq = commit_return(chist, c, ks, dus, trial, tau_new)
+    return work - (new_sq - old_sq) / (2.0 * ks)
+
+
+@njit(cache=True, inline="always")
 def coulomb_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step.
 
@@ -157,18 +192,7 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
     sigma = kn * (overlap + u_dil)
     add_shear_displacement(chist, c, dus)
     if sigma < -ten:
-        # Opening beyond the tensile strength breaks a bonded joint for good. The shear spring
-        # unloads: its energy and the trapezoid work of this step's increment are dissipated,
-        # as is any tensile energy the bond held.
-        sigma_old = chist[c, CH_SN]
-        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
-        cflag[c, CF_FAILED] = 1
-        chist[c, CH_SN] = 0.0
-        clear_shear(chist, c)
-        cflag[c, CF_STATE] = STATE_OPEN
-        if sigma_old < 0.0:
-            released += 0.5 * sigma_old * sigma_old / kn
-        return released
+        return break_open(chist, cflag, c, dus, kn, ks)
     trial = trial_norm(chist, c, ks, dus)
     tau_max = coh + sigma * tan_phi
     if tau_max < 0.0:
@@ -188,13 +212,7 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
             tau_new = 0.0
         if tau_new > tau_max:
             tau_new = tau_max
-    old_sq = shear_norm_sq(chist, c, CH_TS)
-    work, new_sq = commit_return(chist, c, ks, dus, trial, tau_new)
-    # Work of the relative displacement on the contact over the step (trapezoid, second order)
-    # minus the change of the shear spring's energy: exact for steady sliding (τ_max Δus), zero
-    # for an elastic step, and the released energy when the strength drops (σn falling, or the
-    # first failure).
-    dissipated = work - (new_sq - old_sq) / (2.0 * ks)
+    dissipated = slide(chist, c, ks, dus, trial, tau_new)
     tan_psi = prm[TAN_PSI]
     if tan_psi > 0.0 and shear_norm(chist, c, CH_US) < prm[U_CS]:
         d_dil = plastic * tan_psi

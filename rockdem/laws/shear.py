@@ -174,6 +174,28 @@ def spring_energy(chist, c, ks):
 
 
 @njit(cache=True, inline="always")
+def _commit(chist, c, k, dus, norm, magnitude, radial):
+    """τ ← τ* = τ + k Δus, or its radial return magnitude · τ*/|τ*| (``radial``), in place;
+    returns (work, |τ_new|²) (see :func:`commit_trial`)."""
+    work = 0.0
+    new_sq = 0.0
+    for i in range(N_SHEAR):
+        du = shear_component(dus, i)
+        t_old = chist[c, CH_TS + i]
+        t_new = t_old + k * du
+        if radial:
+            t_new = magnitude * unit(t_new, norm)
+        chist[c, CH_TS + i] = t_new
+        if i == 0:  # start the sums from the first term (bit-identical with one component)
+            work = 0.5 * (t_old + t_new) * du
+            new_sq = t_new * t_new
+        else:
+            work += 0.5 * (t_old + t_new) * du
+            new_sq += t_new * t_new
+    return work, new_sq
+
+
+@njit(cache=True, inline="always")
 def commit_trial(chist, c, k, dus):
     """τ ← τ* = τ + k Δus (elastic step), in place.
 
@@ -184,20 +206,7 @@ def commit_trial(chist, c, k, dus):
     new_sq : float
         |τ_new|² (Pa²).
     """
-    du = shear_component(dus, 0)
-    t_old = chist[c, CH_TS]
-    t_new = t_old + k * du
-    chist[c, CH_TS] = t_new
-    work = 0.5 * (t_old + t_new) * du
-    new_sq = t_new * t_new
-    for i in range(1, N_SHEAR):
-        du = shear_component(dus, i)
-        t_old = chist[c, CH_TS + i]
-        t_new = t_old + k * du
-        chist[c, CH_TS + i] = t_new
-        work += 0.5 * (t_old + t_new) * du
-        new_sq += t_new * t_new
-    return work, new_sq
+    return _commit(chist, c, k, dus, 0.0, 0.0, False)
 
 
 @njit(cache=True, inline="always")
@@ -207,20 +216,7 @@ def commit_return(chist, c, k, dus, norm, magnitude):
     ``magnitude`` (Pa, ≥ 0) is the strength the law returns to. One component: τ = ±magnitude
     with the sign of τ*, exactly. Returns (work, |τ_new|²) as :func:`commit_trial`.
     """
-    du = shear_component(dus, 0)
-    t_old = chist[c, CH_TS]
-    t_new = magnitude * unit(t_old + k * du, norm)
-    chist[c, CH_TS] = t_new
-    work = 0.5 * (t_old + t_new) * du
-    new_sq = t_new * t_new
-    for i in range(1, N_SHEAR):
-        du = shear_component(dus, i)
-        t_old = chist[c, CH_TS + i]
-        t_new = magnitude * unit(t_old + k * du, norm)
-        chist[c, CH_TS + i] = t_new
-        work += 0.5 * (t_old + t_new) * du
-        new_sq += t_new * t_new
-    return work, new_sq
+    return _commit(chist, c, k, dus, norm, magnitude, True)
 
 
 __all__ = [

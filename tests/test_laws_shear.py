@@ -1,0 +1,93 @@
+"""The shear-vector interface of the joint laws (rockdem/laws/shear.py): the history layout, the
+increment given as a tuple of N_SHEAR components or (2D) a float, and the radial return."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba.core.errors import TypingError
+from test_laws_common import PARAMS
+
+from rockdem.core import layout
+from rockdem.core.layout import CF_STATE, CH_TS, CH_US, N_CFLAG, N_CHIST, N_SHEAR
+from rockdem.laws import LAWS, get_law
+from rockdem.laws.dispatch import tangent_stiffness, update_traction
+from rockdem.laws.shear import shear_component
+
+
+def test_layout_blocks_and_2d_column_values():
+    """The shear blocks follow from DIM; in 2D the columns are those of every checkpoint
+    written before the vector interface (0 σn, 1 τ, 2 us, 3 σ_v, 4… law state, width 8)."""
+    assert layout.N_SHEAR == layout.DIM - 1
+    assert layout.CH_US == layout.CH_TS + layout.N_SHEAR
+    assert layout.CH_SV == layout.CH_US + layout.N_SHEAR
+    assert layout.N_CHIST == layout.CH_LAW + layout.STATE_WIDTH
+    if layout.DIM == 2:
+        assert (layout.CH_SN, layout.CH_TS, layout.CH_US, layout.CH_SV, layout.CH_LAW) == (
+            0,
+            1,
+            2,
+            3,
+            4,
+        )
+        assert layout.N_CHIST == 8
+
+
+def test_shear_component_python_form():
+    assert shear_component((1.5, 2.5), 1) == 2.5
+    assert shear_component(3.0, 0) == 3.0
+
+
+def _drive(law_id, prm, as_tuple):
+    rng = np.random.default_rng(7)
+    chist = np.zeros((1, N_CHIST))
+    cflag = np.zeros((1, N_CFLAG), np.int8)
+    rows = []
+    ov = 2e-5
+    for k in range(400):
+        ov = ov + 1e-8 * rng.standard_normal() if rng.random() > 0.03 else -1e-7
+        du = 3e-6 * (1.0 if (k // 60) % 2 else -1.0) * rng.random() if k % 17 else 0.0
+        dus = (du,) * N_SHEAR if as_tuple else du
+        d = update_traction(law_id, prm, chist, cflag, 0, ov, dus, 1e-4, 0.5)
+        rows.append(np.concatenate([[d], chist[0], cflag[0]]))
+    return np.array(rows)
+
+
+@pytest.mark.skipif(N_SHEAR != 1, reason="a float increment is the 2D form")
+@pytest.mark.parametrize("name", sorted(PARAMS))
+def test_tuple_and_float_increments_give_the_same_bits(name):
+    law = get_law(name)
+    prm = law.pack(law.validate(dict(PARAMS[name]), "test"))
+    a = _drive(law.law_id, prm, as_tuple=False)
+    b = _drive(law.law_id, prm, as_tuple=True)
+    assert np.array_equal(a.view(np.int64), b.view(np.int64))
+    states = set(a[:, -2].astype(int))
+    assert {0, 1} <= states, states  # the path opens and sticks (and slips for most laws)
+
+
+@pytest.mark.parametrize("name", ["coulomb", "bilinear-coulomb"])
+def test_radial_return_puts_the_traction_on_the_yield_surface(name):
+    """Sliding: |τ| is the strength, τ points along the trial (along the increment from rest)."""
+    law = get_law(name)
+    prm = law.pack(law.validate(dict(PARAMS[name]), "test"))
+    chist = np.zeros((1, N_CHIST))
+    cflag = np.zeros((1, N_CFLAG), np.int8)
+    cflag[0, 1] = 1  # residual envelope: no peak drop
+    ov = 1e-4
+    for _ in range(50):
+        update_traction(law.law_id, prm, chist, cflag, 0, ov, (-1e-5,) * N_SHEAR, 1e-4, 1.0)
+    assert cflag[0, CF_STATE] == 2
+    tau = chist[0, CH_TS : CH_TS + N_SHEAR]
+    strength = tangent_stiffness(law.law_id, prm, chist, cflag, 0, ov)[2]
+    assert np.linalg.norm(tau) == pytest.approx(strength, rel=1e-12)
+    assert np.all(tau < 0.0)
+    assert np.all(chist[0, CH_US : CH_US + N_SHEAR] == pytest.approx(-50e-5))
+
+
+def test_an_increment_of_the_wrong_dimension_is_refused():
+    law = LAWS["coulomb"]
+    prm = law.pack(law.validate(dict(PARAMS["coulomb"]), "test"))
+    chist = np.zeros((1, N_CHIST))
+    cflag = np.zeros((1, N_CFLAG), np.int8)
+    with pytest.raises(TypingError, match="N_SHEAR"):
+        update_traction(law.law_id, prm, chist, cflag, 0, 1e-5, (0.0,) * (N_SHEAR + 1), 1.0, 1.0)
