@@ -43,9 +43,8 @@ def _drive(law_id, prm, as_tuple):
     chist = np.zeros((1, N_CHIST))
     cflag = np.zeros((1, N_CFLAG), np.int8)
     rows = []
-    ov = 2e-5
     for k in range(400):
-        ov = ov + 1e-8 * rng.standard_normal() if rng.random() > 0.03 else -1e-7
+        ov = 2e-5 + 1e-7 * rng.standard_normal() if k % 50 != 49 else -1e-3  # opens now and then
         du = 3e-6 * (1.0 if (k // 60) % 2 else -1.0) * rng.random() if k % 17 else 0.0
         dus = (du,) * N_SHEAR if as_tuple else du
         d = update_traction(law_id, prm, chist, cflag, 0, ov, dus, 1e-4, 0.5)
@@ -69,7 +68,8 @@ def test_tuple_and_float_increments_give_the_same_bits(name):
 def test_radial_return_puts_the_traction_on_the_yield_surface(name):
     """Sliding: |τ| is the strength, τ points along the trial (along the increment from rest)."""
     law = get_law(name)
-    prm = law.pack(law.validate(dict(PARAMS[name]), "test"))
+    # without dilation the strength of the tangent at this overlap is the one the update used
+    prm = law.pack(law.validate(dict(PARAMS[name], dilation=0.0), "test"))
     chist = np.zeros((1, N_CHIST))
     cflag = np.zeros((1, N_CFLAG), np.int8)
     cflag[0, 1] = 1  # residual envelope: no peak drop
