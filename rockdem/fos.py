@@ -384,7 +384,7 @@ def _ratio_index(method: str) -> int:
     if method == "dem":
         from rockdem.solvers.dem.kernels import A_RATIO
     else:
-        from rockdem.solvers.dda.step import A_RATIO
+        from rockdem.solvers.dda.state import A_RATIO
     return A_RATIO
 
 

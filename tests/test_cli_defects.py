@@ -351,7 +351,7 @@ def test_dda_first_wall_chunk_is_one_step(tmp_path, monkeypatch):
     steps (minutes on a 2 500-block model). It is now one step, then measured."""
     from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda.step import PAUSED
+    from rockdem.solvers.dda.state import PAUSED
 
     model = build_model(rockdem.load_scene(_short("v1_incline_dda", tmp_path, 0.05)))
     make_solver(model).advance(0.01)  # compiled (or loaded from the cache) before timing
@@ -401,7 +401,7 @@ def test_dda_restores_a_checkpoint_with_more_contacts_than_a_fresh_buffer():
     bit."""
     from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda.step import PAUSED
+    from rockdem.solvers.dda.state import PAUSED
 
     model = build_model(_settling_grid())
     a = make_solver(model)

@@ -16,9 +16,10 @@ from dda_common import block, incline_blocks, rect, scene, stack_blocks  # noqa:
 
 from rockdem.model.model import build_model  # noqa: E402
 from rockdem.solvers.dda import blocks as B  # noqa: E402
+from rockdem.solvers.dda import contact_gaps as CG  # noqa: E402
 from rockdem.solvers.dda import contacts as C  # noqa: E402
-from rockdem.solvers.dda import linalg as L  # noqa: E402
-from rockdem.solvers.dda import step as S  # noqa: E402
+from rockdem.solvers.dda import linalg as LA  # noqa: E402
+from rockdem.solvers.dda import state as S  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 RNG = np.random.default_rng(7)
@@ -79,16 +80,16 @@ def test_gap_gradient_matches_finite_differences(kind, exact):
     cw[0, C.CW_KIND], cw[0, C.CW_RSUM] = kind, 0.01
     da, db = RNG.normal(size=6) * 1e-2, RNG.normal(size=6) * 1e-2
     ga, gb, jac = np.zeros(6), np.zeros(6), np.zeros(12)
-    C.exact_gap(0, cw, da, db, exact, ga, gb, jac)
+    CG.exact_gap(0, cw, da, db, exact, ga, gb, jac)
     h = 1e-7
     for k in range(6):
         e = np.zeros(6)
         e[k] = h
         z = (np.zeros(6), np.zeros(6), jac)
-        fa = (C.exact_gap(0, cw, da + e, db, exact, *z)
-              - C.exact_gap(0, cw, da - e, db, exact, *z)) / (2 * h)  # fmt: skip
-        fb = (C.exact_gap(0, cw, da, db + e, exact, *z)
-              - C.exact_gap(0, cw, da, db - e, exact, *z)) / (2 * h)  # fmt: skip
+        fa = (CG.exact_gap(0, cw, da + e, db, exact, *z)
+              - CG.exact_gap(0, cw, da - e, db, exact, *z)) / (2 * h)  # fmt: skip
+        fb = (CG.exact_gap(0, cw, da, db + e, exact, *z)
+              - CG.exact_gap(0, cw, da, db - e, exact, *z)) / (2 * h)  # fmt: skip
         assert ga[k] == pytest.approx(fa, abs=1e-8) and gb[k] == pytest.approx(fb, abs=1e-8)
 
 
@@ -105,7 +106,7 @@ def test_exact_gap_is_the_moved_geometry():
     da = np.array([0.0, 0.0, r0, 0.0, 0.0, 0.0])
     z = (np.zeros(6), np.zeros(6), np.zeros(12))
     y_new = 0.05 + (math.sin(r0) * xa + math.cos(r0) * ya) - ya
-    assert C.exact_gap(0, cw, da, np.zeros(6), True, *z) == pytest.approx(y_new - 0.01, rel=1e-13)
+    assert CG.exact_gap(0, cw, da, np.zeros(6), True, *z) == pytest.approx(y_new - 0.01, rel=1e-13)
 
 
 def test_start_gradient_translation_moves_each_gap_along_its_normal():
@@ -153,26 +154,26 @@ def test_direct_cg_and_coo_solve_the_same_system():
     ref = np.linalg.solve(dense, rhs.ravel()).reshape(nu, 6)
     # Skyline Cholesky in an RCM order of the coupling graph.
     pos = np.zeros(nu, np.int64)
-    L.rcm_order(nu, cs[:, 0].copy(), cs[:, 1].copy(), n_pairs, pos)
+    LA.rcm_order(nu, cs[:, 0].copy(), cs[:, 1].copy(), n_pairs, pos)
     assert sorted(pos) == list(range(nu))
     first, off = np.zeros(6 * nu, np.int64), np.zeros(6 * nu + 1, np.int64)
     prof, work, x = np.zeros(200000), np.zeros(6 * nu), np.zeros((nu, 6))
-    st = L.direct_solve(nu, kd, rhs, pos, n_pairs, cs, kx, xact, first, off, prof, work, x)
+    st = LA.direct_solve(nu, kd, rhs, pos, n_pairs, cs, kx, xact, first, off, prof, work, x)
     assert st == -1
     np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-12)
     # CG on the merged block-CSR, both preconditioners.
     ptr, col, val = np.zeros(nu + 1, np.int64), np.zeros(400, np.int64), np.zeros((400, 36))
-    assert L.build_bcsr(nu, kd, n_pairs, cs, kx, xact, ptr, col, val) > nu
+    assert LA.build_bcsr(nu, kd, n_pairs, cs, kx, xact, ptr, col, val) > nu
     for sgs in (False, True):
         x = np.zeros((nu, 6))
         vecs = [np.zeros((nu, 6)) for _ in range(4)]
-        it = L.pcg(nu, kd, rhs, ptr, col, val, x, 1e-12, 2000, *vecs, np.zeros((nu, 36)), sgs)
+        it = LA.pcg(nu, kd, rhs, ptr, col, val, x, 1e-12, 2000, *vecs, np.zeros((nu, 36)), sgs)
         assert it > 0
         np.testing.assert_allclose(x, ref, rtol=1e-8, atol=1e-10)
     # COO triplets sum to the dense matrix (scipy's path).
     n = 36 * nu + 72 * n_pairs
     rows, cols, vals = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n)
-    assert L.to_coo(nu, kd, n_pairs, cs, kx, xact, rows, cols, vals) == n
+    assert LA.to_coo(nu, kd, n_pairs, cs, kx, xact, rows, cols, vals) == n
     m = np.zeros_like(dense)
     np.add.at(m, (rows, cols), vals)
     np.testing.assert_allclose(m, dense, rtol=1e-14, atol=1e-12)
@@ -182,7 +183,7 @@ def test_skyline_refuses_an_indefinite_matrix():
     a = np.array([[1.0, 2.0], [2.0, 1.0]])
     first, off = np.array([0, 0]), np.array([0, 1, 3])
     prof = np.array([a[0, 0], a[1, 0], a[1, 1]])
-    assert L.skyline_cholesky(2, first, off, prof) == 1
+    assert LA.skyline_cholesky(2, first, off, prof) == 1
 
 
 @pytest.mark.parametrize("solver", ["direct", "cg", "splu"])
@@ -194,7 +195,7 @@ def test_assembled_system_is_symmetric_and_solvers_agree(solver):
     nu, nc = s.nu, int(s.isim[S.I_NCONT])
     n = 36 * nu + 72 * nc
     rows, cols, vals = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n)
-    k = L.to_coo(nu, s.kd, nc, s.cs, s.kx, s.xact, rows, cols, vals)
+    k = LA.to_coo(nu, s.kd, nc, s.cs, s.kx, s.xact, rows, cols, vals)
     m = np.zeros((6 * nu, 6 * nu))
     np.add.at(m, (rows[:k], cols[:k]), vals[:k])
     np.testing.assert_allclose(m, m.T, rtol=0, atol=1e-12 * np.abs(m).max())

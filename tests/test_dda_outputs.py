@@ -18,7 +18,7 @@ import rockdem  # noqa: E402
 from rockdem.cli import main  # noqa: E402
 from rockdem.io.results import read_history_csv  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers.dda import step as S  # noqa: E402
+from rockdem.solvers.dda import state as S  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 DDA_KEYS = {

@@ -24,7 +24,7 @@ from rockdem.model.model import build_model  # noqa: E402
 from rockdem.runner import runner  # noqa: E402
 from rockdem.solvers import make_solver  # noqa: E402
 from rockdem.solvers.dda import blocks as B  # noqa: E402
-from rockdem.solvers.dda import step as S  # noqa: E402
+from rockdem.solvers.dda import state as S  # noqa: E402
 from rockdem.solvers.dda.driver import DdaSolver  # noqa: E402
 
 E = 5e9  # the Young's modulus of dda_common's material (Pa)

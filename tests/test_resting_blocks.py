@@ -28,7 +28,7 @@ import pytest
 import rockdem
 from rockdem.model.model import build_model
 from rockdem.solvers.dda import contacts as C
-from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda import state as S
 from rockdem.solvers.dda.driver import DdaSolver
 
 G = 9.81

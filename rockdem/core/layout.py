@@ -38,3 +38,15 @@ N_CFLAG = 2
 
 KIND_EDGE = 0
 KIND_CORNER = 1
+
+# DDA's own meanings of history columns. DDA has no viscous contact stress, so CH_SV holds its gap
+# correction; a DDA Coulomb contact keeps its shear spring where a joint law keeps its own state
+# (CH_LAW on): a contact has one law, so the two uses never meet on one row.
+#: Gap correction of the last accepted step, exact − linearised (m): the next step's first guess.
+CH_DDA_CORR = CH_SV
+#: Coulomb contact: elastic shear displacement u_e of the shear spring (m).
+CH_DDA_UE = CH_LAW
+#: Coulomb contact: normal force of the last accepted step (N per m thickness).
+CH_DDA_FN = CH_LAW + 1
+#: Coulomb contact: last sliding direction (+1 / −1 along the tangent t).
+CH_DDA_SGN = CH_LAW + 3

@@ -41,7 +41,8 @@ from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import contacts as C
 from rockdem.solvers.dda import interactions as W
 from rockdem.solvers.dda import setup as U
-from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda import state as S
+from rockdem.solvers.dda import step as K
 from rockdem.solvers.state_reader import StateReader
 
 _PAUSED = S.PAUSED
@@ -394,28 +395,50 @@ class DdaSolver:
                 n = 1 if self._step_s is None else int(_WALL_CHUNK_S / max(self._step_s, 1e-7))
                 chunk = self.steps + max(1, n)
                 limit = chunk if limit < 0 else min(limit, chunk)
-            status, swapped = S.run_chunk(
-                t_target, limit, self.sim, self.isim, self.acc, self.cfg,
-                self.bs, self.bc, self.pos0, self.uidx, self.ublk, self.size,
-                self.settings["young"], b.radius, self.ref,
-                b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world, b.rounding,
-                b.edge_joint, b.material, self.model.pair_joint, self.model.params,
-                self.model.joint_law,
-                self.pad, self.is_large, self.piece_free, self.boxes, self.pairs, self.scratch,
-                *self.buf.arrays(), *self.new.arrays(),
-                self.cw, self.cs, self.kb, self.fb, self.mw, self.kd, self.rhs, self.kx,
-                self.xact, self.dsol, self.dprev, self.dknown,
-                self.order_pos, self.first, self.off, self.prof, self.work,
-                *self.cg, self.cg_low, self.bcsr_ptr, self.bcsr_col, self.bcsr_val,
-                self.coo_r, self.coo_c, self.coo_v,
-                mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative, self.drv_x,
-                self.fp_block, self.fp_body, self.fp_target,
-                self.pl_block, self.pl_body, self.pl_force,
-                self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
-                self.wload, self.bolt_blocks, self.bolt_par, self.bolt_state,
-                self.bg, self.bu, self.sdrv,
-                bd["a"], bd["b"], bd["ra"], bd["rb"], bd["normal"], bd["w"], bd["kn"], bd["ks"],
-                bd["strength"], self.bond_state, self.pair_key, self.pt_pair, self.pair_count,
+            status, swapped = K.run_chunk(
+                t_target, limit,
+                K.pack_control(self.sim, self.isim, self.acc, self.cfg),
+                K.pack_blocks(
+                    self.bs, self.bc, self.pos0, self.uidx, self.ublk, self.size,
+                    self.settings["young"], b.radius, self.ref,
+                ),
+                K.pack_geometry(
+                    b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world, b.rounding,
+                    b.edge_joint, b.material, self.model.pair_joint, self.model.params,
+                    self.model.joint_law,
+                ),
+                K.pack_broadphase(
+                    self.pad, self.is_large, self.piece_free, self.boxes, self.pairs, self.scratch
+                ),
+                K.pack_contacts(*self.buf.arrays()),
+                K.pack_contacts(*self.new.arrays()),
+                K.pack_work(self.cw, self.cs),
+                K.pack_system(
+                    self.kb, self.fb, self.mw, self.kd, self.rhs, self.kx, self.xact, self.dsol,
+                    self.dprev, self.dknown,
+                ),
+                K.pack_linear(
+                    self.order_pos, self.first, self.off, self.prof, self.work,
+                    *self.cg, self.cg_low, self.bcsr_ptr, self.bcsr_col, self.bcsr_val,
+                    self.coo_r, self.coo_c, self.coo_v,
+                ),
+                K.pack_boundary(
+                    mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative, self.drv_x,
+                    self.fp_block, self.fp_body, self.fp_target,
+                    self.pl_block, self.pl_body, self.pl_force,
+                ),
+                K.pack_water(
+                    self.w_on, b.outline_offsets, b.outline_vertices, self.w_xs, self.w_zs,
+                    self.wload,
+                ),
+                K.pack_springs(
+                    self.bolt_blocks, self.bolt_par, self.bolt_state, self.bg, self.bu, self.sdrv
+                ),
+                K.pack_bonds(
+                    bd["a"], bd["b"], bd["ra"], bd["rb"], bd["normal"], bd["w"], bd["kn"],
+                    bd["ks"], bd["strength"], self.bond_state, self.pair_key, self.pt_pair,
+                    self.pair_count,
+                ),
             )  # fmt: skip
             if swapped:
                 self.buf, self.new = self.new, self.buf

@@ -33,7 +33,7 @@ from rockdem.geometry.blocks import DRIVEN, FIXED, FREE
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.laws.coulomb import TAN_PSI
 from rockdem.solvers.dda import blocks as B
-from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda import state as S
 
 #: Open–close force band per unit E and block size (tolerance = band × E / p × size).
 OCI_FORCE_BAND = 5e-8
