@@ -21,7 +21,7 @@ from numba import njit
 from rockdem.contact.broadphase import find_pairs, piece_boxes
 from rockdem.contact.history import carry_history
 from rockdem.contact.narrowphase2d import detect_contacts_2d_kept
-from rockdem.core.layout import CI_JOINT
+from rockdem.core.layout import CF_STATE, CI_JOINT
 from rockdem.laws.coulomb import LAW_ID as COULOMB_ID
 from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import contact_gaps as CG
@@ -174,7 +174,7 @@ def _initial_springs(nc, cw, cs, cint, chist, cflag, joint_law):
         ovl = -cw[c, C.CW_GAP0]
         if abs(ovl) <= cw[c, C.CW_RND]:
             ovl = 0.0
-        cflag[c, C.CF_STATE] = 1
+        cflag[c, CF_STATE] = 1
         chist[c, C.CH_DDA_FN] = p * ovl
         e0 += 0.5 * p * ovl * ovl
     return e0
