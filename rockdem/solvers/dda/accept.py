@@ -192,7 +192,6 @@ def open_close_check(nc, ctl, blk, geo, cur, cwk, lsys, lin):
     """
     sim, isim, acc, cfg = ctl
     bs, bc, pos0, uidx, ublk, size, young, radius, ref = blk
-    piece_block, vertex_offsets, core_body, core_world, rounding = geo[:5]
     edge_joint, block_material, pair_joint, joint_params, joint_law = geo[5:]
     cint, cgeo, chist, cflag = cur
     cw, cs = cwk
@@ -361,7 +360,6 @@ def accept_step(nc, ratio, ctl, blk, geo, cur, cwk, lsys, bnd, water, springs, b
     w_on, outline_offsets, outline_body, w_xs, w_zs, wload = water
     bolt_blocks, bolt_par, bolt_state, bg, bu, sdrv = springs
     bd_a, bd_b, bd_ra, bd_rb, bd_n, bd_w, bd_kn, bd_ks, bd_strength, bond_state = bonds[:10]
-    pair_key, pt_pair, pair_count = bonds[10:]
     p = sim[S_PENALTY]
     it = isim[I_ITER]
     nu = ublk.shape[0]
