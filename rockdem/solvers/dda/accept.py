@@ -182,7 +182,7 @@ def needs_rebuild(bs, ref, radius, ublk, half_margin):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def open_close_check(nc, ctl, blk, geo, cur, cwk, lsys, lin):
     """PH_EVAL: gaps and slips of the solve, the next contact states and the open–close
     verdict (converged, 2-cycle broken, accepted at the cap by Shi's criterion, or Δt cut).
@@ -290,7 +290,7 @@ def open_close_check(nc, ctl, blk, geo, cur, cwk, lsys, lin):
     return PROCEED
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step_control(nc, ctl, blk, cur, cwk, lsys):
     """Step control of a converged iteration: a vertex displacement beyond g2 × the block
     radius cuts Δt, a penetration beyond the limit raises the penalty × 10 (both redo the
@@ -339,7 +339,7 @@ def step_control(nc, ctl, blk, cur, cwk, lsys):
     return PROCEED, ratio
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def accept_step(nc, ratio, ctl, blk, geo, cur, cwk, lsys, bnd, water, springs, bonds, tmp):
     """Accept the step: velocities, exact-rotation update, stresses, bolts, driven blocks,
     bonds, contact history and the energy ledger (``tmp`` (8,) scratch); the next Δt from the

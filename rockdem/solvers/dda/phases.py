@@ -9,6 +9,12 @@ the next phase ``isim[I_PHASE]`` and returns LOOP, PROCEED or a status:
     setup_attempt                                             PH_SETUP
     assemble_solve                                            PH_ASSEMBLE
     open_close_check → step_control → accept_step             PH_EVAL (:mod:`.accept`)
+
+The phase kernels are inlined into ``run_chunk`` (``inline="always"``, numba IR level: the
+arithmetic is the same code): a call per phase passed every bundle as flattened arguments, which
+cost the 2-block incline ~2 µs of its ~13 µs per step. What remains of the bundles' cost is the
+reference counting of the arrays each phase unpacks (~4 µs per step on the 2-block incline,
+nothing measurable at 100 blocks).
 """
 
 from __future__ import annotations
@@ -191,7 +197,7 @@ def _deep_overlap(nc, cw, pen_ratio, limit):
     return -1, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def detect(t_target, step_limit, nc, ctl, blk, geo, bp, cur, new, lin):
     """PH_STEP, first part: the end-of-chunk tests, the pair rebuild (+ RCM order of the
     unknowns) when a block moved more than half the margin, detection into the ``new`` contact
@@ -260,7 +266,7 @@ def detect(t_target, step_limit, nc, ctl, blk, geo, bp, cur, new, lin):
     return PROCEED, ncn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def start_step(nc, ctl, blk, geo, cur, cwk, water, springs, bonds):
     """PH_STEP, second part, on the swapped (current) contact arrays of ``nc`` contacts: bonded
     contacts dropped, every contact's geometry, penalty and initial state, the start-of-step
@@ -331,7 +337,7 @@ def start_step(nc, ctl, blk, geo, cur, cwk, water, springs, bonds):
     return LOOP
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def setup_attempt(t_target, nc, ctl, blk, geo, cur, cwk, lsys, bnd, water, springs, bonds, t4):
     """PH_SETUP: one attempt of the step at Δt_try (the remaining time to ``t_target`` in
     equal steps of at most the current Δt): driven increments, the block terms (elastic,
@@ -402,7 +408,7 @@ def setup_attempt(t_target, nc, ctl, blk, geo, cur, cwk, lsys, bnd, water, sprin
     isim[I_PHASE] = PH_ASSEMBLE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def assemble_solve(nc, ctl, blk, geo, cur, cwk, lsys, lin, springs, t4):
     """PH_ASSEMBLE: the system of this iteration (block terms + contact springs + bolt and bond
     couplings) and its solve into ``dsol`` with the configured solver.
