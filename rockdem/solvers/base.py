@@ -23,7 +23,7 @@ from rockdem.core.methods import METHODS, Method
 #: The slot is the kernels' (the compiled step writes it), so it is read from their module.
 _RATIO_SLOT = {
     "dem": ("rockdem.solvers.dem.kernels", "A_RATIO"),
-    "dda": ("rockdem.solvers.dda.step", "A_RATIO"),
+    "dda": ("rockdem.solvers.dda.state", "A_RATIO"),
 }
 
 

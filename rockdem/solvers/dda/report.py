@@ -19,7 +19,7 @@ from rockdem.solvers.common import bolt_force_table, close_ledger, contact_array
 from rockdem.solvers.dda import blocks as B
 from rockdem.solvers.dda import interactions as W
 from rockdem.solvers.dda import setup as U
-from rockdem.solvers.dda import step as S
+from rockdem.solvers.dda import state as S
 
 
 class DdaReport:
