@@ -1,4 +1,4 @@
-"""Tests of rockdem.geometry.polygon and rockdem.geometry.cutting against closed forms."""
+"""Tests of rockdem.geometry.polygon, .convex, .properties and .cutting against closed forms."""
 
 from __future__ import annotations
 
@@ -9,19 +9,22 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 from rockdem.core.errors import SceneError
+from rockdem.geometry import convex as convex_mod
 from rockdem.geometry import polygon as poly_mod
+from rockdem.geometry.convex import convex_pieces
 from rockdem.geometry.cutting import JointLine, cut_domain, jointset_lines
 from rockdem.geometry.polygon import (
     INTERNAL_EDGE,
     NO_JOINT,
     clean_polygon,
-    convex_pieces,
-    erode_convex_polygon,
     is_convex,
+    signed_area,
+)
+from rockdem.geometry.properties import (
+    erode_convex_polygon,
     min_edge_length,
     perimeter_moments,
     polygon_mass_properties,
-    signed_area,
 )
 
 WHERE = "case.toml: [[block]] 'b1'.vertices"
@@ -238,7 +241,7 @@ def test_convex_pieces_comb():
 
 @pytest.mark.parametrize("shape", [L_SHAPE, COMB, SLOPE])
 def test_convex_pieces_ear_clipping_fallback(shape, monkeypatch):
-    monkeypatch.setattr(poly_mod, "_cdt_triangles", lambda v: None)
+    monkeypatch.setattr(convex_mod, "_cdt_triangles", lambda v: None)
     tags = list(range(len(shape)))
     check_pieces(shape, tags, convex_pieces(shape, tags, WHERE))
 

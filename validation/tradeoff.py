@@ -181,7 +181,7 @@ def topple_scene(method: str, t_end: float, **over):
     starting it inside the base would kick the column (an initial overlap of ~½ d)."""
     from dataclasses import replace
 
-    from rockdem.geometry.polygon import erode_convex_polygon
+    from rockdem.geometry.properties import erode_convex_polygon
     from rockdem.model.model import build_model
 
     blocks, _ = topple_blocks()

@@ -26,9 +26,9 @@ import numpy as np
 
 from rockdem.core.codes import DRIVEN, FIXED, FREE  # noqa: E402, F401  (block kinds)
 from rockdem.core.errors import SceneError
-from rockdem.geometry.polygon import (
-    INTERNAL_EDGE,
-    convex_pieces,
+from rockdem.geometry.convex import convex_pieces
+from rockdem.geometry.polygon import INTERNAL_EDGE
+from rockdem.geometry.properties import (
     erode_convex_polygon,
     min_edge_length,
     perimeter_moments,

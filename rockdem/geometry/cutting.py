@@ -35,8 +35,8 @@ from rockdem.geometry.polygon import (
     _bbox_diagonal,
     _signed_area,
     clean_polygon,
-    polygon_mass_properties,
 )
+from rockdem.geometry.properties import polygon_mass_properties
 
 _ON_LINE_RTOL = 1e-9  # an edge lies on a line if both ends are within this × domain size
 _SLIVER_RTOL = 1e-10  # faces smaller than this × domain area are dropped
@@ -389,7 +389,7 @@ def cut_domain(
     -------
     list of (numpy.ndarray, numpy.ndarray)
         Each piece as (vertices (m, 2) float64 CCW, tags (m,) int64). Pieces may be concave if the
-        domain is (split them with :func:`~rockdem.geometry.polygon.convex_pieces`). Pieces are
+        domain is (split them with :func:`~rockdem.geometry.convex.convex_pieces`). Pieces are
         sorted by centroid, y then x, rounded to 1e-9 × domain size, and each ring starts at its
         lowest (then leftmost) vertex, so names assigned in order are stable across runs and
         platforms.
