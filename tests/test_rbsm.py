@@ -17,7 +17,8 @@ from rockdem.interactions.bonds import kawai_moduli
 from rockdem.model.model import build_model
 from rockdem.scene.scene import Bond, Load, Mesh
 from rockdem.solvers.rbsm import kernels as RK
-from rockdem.solvers.rbsm.driver import COLLAPSE, RbsmSolver, failure_index, first_crossing
+from rockdem.solvers.rbsm.driver import COLLAPSE, RbsmSolver
+from rockdem.solvers.rbsm.path import failure_index, first_crossing
 
 VALIDATION_DIR = Path(__file__).resolve().parents[1] / "validation"
 sys.path.insert(0, str(VALIDATION_DIR))

@@ -49,8 +49,7 @@ def _exact_dt(model) -> float:
     n = model.bonds.n_points
     rows, cols, vals = np.zeros(36 * n, np.int64), np.zeros(36 * n, np.int64), np.zeros(36 * n)
     z = np.zeros(n)
-    RK.assemble_coo(p["a"], p["b"], p["ra"], p["rb"], p["normal"], p["w"], p["kn"], p["ks"],
-                    np.zeros(n, np.int8), z, z, 1.0, rows, cols, vals)  # fmt: skip
+    RK.assemble_coo(RK.spring_points(p), np.zeros(n, np.int8), z, z, 1.0, rows, cols, vals)
     nd = 3 * b.n_blocks
     K = np.zeros((nd, nd))
     np.add.at(K, (rows, cols), vals)

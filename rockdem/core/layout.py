@@ -38,3 +38,10 @@ N_CFLAG = 2
 
 KIND_EDGE = 0
 KIND_CORNER = 1
+
+#: Spatial dimension of the geometry and block-state arrays, defined here once: vertices and
+#: centroids are (n, DIM), a block's DOF row is [translation (DIM), rotation (N_ROT)]. Two
+#: dimensions are DIM = 2 of this layout, not a separate one (3D, DIM = 3, is not built).
+DIM = 2
+#: Rotational degrees of freedom per block: 1 in 2D (θ about the out-of-plane axis), 3 in 3D.
+N_ROT = DIM * (DIM - 1) // 2

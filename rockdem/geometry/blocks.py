@@ -26,6 +26,7 @@ import numpy as np
 
 from rockdem.core.codes import DRIVEN, FIXED, FREE  # noqa: E402, F401  (block kinds)
 from rockdem.core.errors import SceneError
+from rockdem.core.layout import DIM, N_ROT
 from rockdem.geometry.convex import convex_pieces
 from rockdem.geometry.polygon import INTERNAL_EDGE
 from rockdem.geometry.properties import (
@@ -41,13 +42,21 @@ class BlockGeometry:
     """One block before assembly: name, outline (world, m) and its convex pieces with tags."""
 
     name: str
-    outline: np.ndarray  # (n, 2) CCW world coordinates
-    pieces: list  # list of (vertices (m, 2) world, tags (m,) int64)
+    outline: np.ndarray  # (n, dim) CCW world coordinates
+    pieces: list  # list of (vertices (m, dim) world, tags (m,) int64)
 
 
 @dataclass
 class Blocks:
     """Reference geometry and mass properties of all blocks (per unit thickness in 2D).
+
+    The spatial dimension ``dim`` comes from :data:`rockdem.core.layout.DIM` (2); a block has
+    ``n_dof = dim + n_rot`` degrees of freedom, [translation (dim), rotation (n_rot)] (n_rot = 1
+    in 2D). ``inertia`` stays one moment per block, (n_blocks,): the moment about the
+    out-of-plane axis, which is all of the inertia tensor in 2D. 3D plan: a (n_blocks, n_rot,
+    n_rot) principal-frame tensor next to it (its consumers — the critical step in model, the
+    DEM mass rows, the bolt effective mass — index it per block today, so changing its shape
+    here would change their arithmetic; they move with the 3D solver).
 
     Attributes
     ----------
@@ -56,17 +65,17 @@ class Blocks:
     piece_block : (n_pieces,) int64
         Owning block of each piece.
     vertex_offsets : (n_pieces + 1,) int64
-    vertices : (n_vertices, 2) float64
+    vertices : (n_vertices, dim) float64
         Piece vertices in the body frame (m).
-    core_vertices : (n_vertices, 2) float64
+    core_vertices : (n_vertices, dim) float64
         Pieces eroded by their rounding radius, body frame (m).
     edge_joint : (n_vertices,) int64
         Joint index of edge k (vertex k to the next of its piece); -1 none, -2 internal edge.
     rounding : (n_pieces,) float64
         Corner-rounding radius of each piece (m).
-    outline_offsets : (n_blocks + 1,) int64, outline_vertices : (n_outline, 2) float64
+    outline_offsets : (n_blocks + 1,) int64, outline_vertices : (n_outline, dim) float64
         Whole-block outlines in the body frame, for output.
-    centroid : (n_blocks, 2) float64
+    centroid : (n_blocks, dim) float64
         Initial centroid (m).
     area : (n_blocks,) m², mass : (n_blocks,) kg/m, inertia : (n_blocks,) kg·m²/m
     material : (n_blocks,) int64
@@ -103,6 +112,21 @@ class Blocks:
     @property
     def n_blocks(self) -> int:
         return len(self.names)
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension of the vertex and centroid arrays (:data:`core.layout.DIM`)."""
+        return DIM
+
+    @property
+    def n_rot(self) -> int:
+        """Rotational degrees of freedom per block (1 in 2D)."""
+        return N_ROT
+
+    @property
+    def n_dof(self) -> int:
+        """Degrees of freedom per block: dim translations then n_rot rotations (3 in 2D)."""
+        return DIM + N_ROT
 
     @property
     def n_pieces(self) -> int:
@@ -169,7 +193,7 @@ def assemble_blocks(
     piece_block, verts_all, core_all, tags_all, round_all = [], [], [], [], []
     outline_offsets = np.zeros(n + 1, np.int64)
     outline_all = []
-    centroid = np.zeros((n, 2))
+    centroid = np.zeros((n, DIM))
     area = np.zeros(n)
     polar = np.zeros(n)
     radius = np.zeros(n)

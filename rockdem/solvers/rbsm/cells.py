@@ -117,8 +117,7 @@ class DemBonds:
         vals = np.zeros(36 * n)
         state = np.zeros(n, np.int8)
         z = np.zeros(n)
-        RK.assemble_coo(p["a"], p["b"], p["ra"], p["rb"], p["normal"], p["w"], p["kn"],
-                        p["ks"], state, z, z, 1.0, rows, cols, vals)  # fmt: skip
+        RK.assemble_coo(RK.spring_points(p), state, z, z, 1.0, rows, cols, vals)
         m3 = np.column_stack([b.mass, b.mass, b.inertia]).ravel()
         inv_sqrt = np.where(np.repeat(b.kind == FREE, 3), 1.0 / np.sqrt(m3), 0.0)
         out = np.zeros(3 * b.n_blocks)

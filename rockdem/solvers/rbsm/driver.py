@@ -30,7 +30,9 @@ with status ``COLLAPSE``.
 History columns are the standard ones (velocities are zero: there is no time); the bond
 Gauss points are the solver's ``contacts()`` (state 3 intact, 0 open, 1 stick, 2 slip broken —
 the DEM contact state codes plus 3), so contact frames show the bond state; ``ledger()`` lists
-the break events; :meth:`RbsmSolver.bond_states` gives the per-bond state.
+the break events; :meth:`RbsmSolver.bond_states` gives the per-bond state (the reporting methods
+are in :mod:`.outputs`, the solver-free parts of the path — failure index, envelope crossing,
+prescribed displacement — in :mod:`.path`).
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ from rockdem.geometry.blocks import FREE
 from rockdem.interactions.bonds import ST_C, ST_C_R, ST_FT, ST_TAN_PHI, ST_TAN_PHI_R
 from rockdem.model.model import Model
 from rockdem.solvers.rbsm import kernels as RK
+from rockdem.solvers.rbsm.outputs import RbsmOutputs
+from rockdem.solvers.rbsm.path import failure_index, first_crossing, velocity_displacement
 
 OK = 0
 #: The structure cannot carry the load: singular stiffness (a block is no longer held) or
@@ -70,56 +74,8 @@ MAX_EVENTS = 200_000
 #: Largest displacement accepted, relative to the model size (small-displacement theory).
 MAX_DISPLACEMENT = 0.1
 
-#: Per-bond state codes of bond_states().
-BOND_INTACT, BOND_PARTLY_BROKEN, BOND_BROKEN = 0, 1, 2
-#: contacts()["state"] of a bond point (DEM codes 0 open, 1 stick, 2 slip; 3 intact).
-_CONTACT_STATE = np.array([3, 0, 1, 2, 0], np.int64)
 
-
-def failure_index(sn, ts, ft, c, tan_phi):
-    """max(−σn/ft, (|τ| − σn tan φ)/c): ≥ 1 means the point's strength is exceeded."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        it = np.where(ft > 0.0, -sn / ft, np.where(sn < 0.0, np.inf, 0.0))
-        excess = np.abs(ts) - sn * tan_phi
-        ish = np.where(
-            np.isinf(c), 0.0, np.where(c > 0.0, excess / c, np.where(excess > 0, np.inf, 0.0))
-        )
-    return np.maximum(np.nan_to_num(it, nan=0.0), np.nan_to_num(ish, nan=0.0))
-
-
-def first_crossing(s0, t0, s1, t1, ft, c, tan_phi):
-    """Fraction η ∈ [0, ∞) of the linear path (s0, t0) → (s1, t1) at which each point first
-    reaches its tension cut-off or Mohr–Coulomb envelope (inf: never on this line)."""
-    ds = s1 - s0
-    dt = t1 - t0
-    eta = np.full(len(s0), np.inf)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        m = (ds < 0.0) & np.isfinite(ft)
-        e = np.where(m, (-ft - s0) / ds, np.inf)
-        eta = np.minimum(eta, np.where(m, np.maximum(e, 0.0), np.inf))
-        fin = np.isfinite(c)
-        for s in (1.0, -1.0):
-            den = s * dt - ds * tan_phi
-            num = c + s0 * tan_phi - s * t0
-            m = fin & (den > 0.0)
-            e = np.where(m, num / den, np.inf)
-            eta = np.minimum(eta, np.where(m, np.maximum(e, 0.0), np.inf))
-    return eta
-
-
-def _velocity_displacement(tab: np.ndarray, t: float) -> np.ndarray:
-    """∫₀ᵗ v dt of a piecewise-linear velocity table [[t, vx, vy], ...] (ends held), exact."""
-    times = tab[:, 0]
-    inner = times[(times > min(0.0, t)) & (times < max(0.0, t))]
-    knots = np.unique(np.concatenate([[0.0, t], inner]))
-    vx = np.interp(knots, times, tab[:, 1])
-    vy = np.interp(knots, times, tab[:, 2])
-    dk = np.diff(knots)
-    d = np.array([np.sum(0.5 * (vx[1:] + vx[:-1]) * dk), np.sum(0.5 * (vy[1:] + vy[:-1]) * dk)])
-    return d if t >= 0.0 else -d
-
-
-class RbsmSolver:
+class RbsmSolver(RbsmOutputs):
     """Static RBSM run driven by the runner's output events (see module docstring).
 
     Parameters
@@ -161,11 +117,13 @@ class RbsmSolver:
                     "motion as a 'velocity' table",
                     f"{src}[[block]] '{blk.name}'.motion",
                 )
-        self.pos = np.zeros((nb, 3))
-        self.pos[:, :2] = b.centroid
+        # Block state rows [x, y, θ]: dim translations, then the rotation (Blocks.n_dof).
+        nd = b.n_dof
+        self.pos = np.zeros((nb, nd))
+        self.pos[:, : b.dim] = b.centroid
         self.pos0 = b.centroid.copy()
-        self.vmid = np.zeros((nb, 3))
-        self.u = np.zeros((nb, 3))
+        self.vmid = np.zeros((nb, nd))
+        self.u = np.zeros((nb, nd))
         self.dt = scene.solver.dt or scene.solver.duration / 100.0
         self.compute_seconds = 0.0
         self._time = 0.0
@@ -177,6 +135,7 @@ class RbsmSolver:
         # --- points --------------------------------------------------------------------
         p = bonds.point_arrays(b.centroid)
         self.p = p
+        self._pts = RK.spring_points(p)
         self.n_points = bonds.n_points
         st = p["strength"]
         self.ft = np.ascontiguousarray(st[:, ST_FT])
@@ -196,9 +155,9 @@ class RbsmSolver:
         self.events: list[dict] = []
         # --- DOFs ----------------------------------------------------------------------
         free_block = b.kind == FREE
-        self.free_dof = np.repeat(free_block, 3)
+        self.free_dof = np.repeat(free_block, nd)
         self._check_connected(free_block, src)
-        n_dof = 3 * nb
+        n_dof = nd * nb
         self.dofmap = np.full(n_dof, -1, np.int64)
         self.dofmap[self.free_dof] = np.arange(int(self.free_dof.sum()))
         self._rows = np.zeros(36 * npt, np.int64)
@@ -215,9 +174,9 @@ class RbsmSolver:
             for blk in scene.blocks
             if blk.motion is not None
         }
-        self.F = np.zeros((nb, 3))
-        self.uc = np.zeros((nb, 3))
-        self._P = np.zeros((nb, 3))  # −(spring forces): load carried, for the work
+        self.F = np.zeros((nb, nd))
+        self.uc = np.zeros((nb, nd))
+        self._P = np.zeros((nb, nd))  # −(spring forces): load carried, for the work
         self._work = 0.0
         self._lu_key = None
         self._lu = None
@@ -250,10 +209,9 @@ class RbsmSolver:
 
     def _pattern(self) -> None:
         """CSC pattern of the free–free block once: every assembly only sums values into it."""
-        p = self.p
         RK.assemble_coo(
-            p["a"], p["b"], p["ra"], p["rb"], p["normal"], p["w"], p["kn"], p["ks"],
-            self.pstate, self.sdir, self.tan_r, OPEN_EPS, self._rows, self._cols, self._vals,
+            self._pts, self.pstate, self.sdir, self.tan_r, OPEN_EPS, self._rows, self._cols,
+            self._vals,
         )  # fmt: skip
         r = self.dofmap[self._rows]
         c = self.dofmap[self._cols]
@@ -283,7 +241,7 @@ class RbsmSolver:
             F += m.loads.forces(t, nb)
         uc = np.zeros((nb, 3))
         for k, tab in self._drv.items():
-            uc[k, :2] = _velocity_displacement(tab, t)
+            uc[k, :2] = velocity_displacement(tab, t)
         return F, uc
 
     # ------------------------------------------------------------------ linear algebra
@@ -291,11 +249,9 @@ class RbsmSolver:
         key = (state.tobytes(), sdir.tobytes())
         if self._lu_key == key:
             return self._lu
-        p = self.p
         RK.assemble_coo(
-            p["a"], p["b"], p["ra"], p["rb"], p["normal"], p["w"], p["kn"], p["ks"],
-            state, sdir, self.tan_r, OPEN_EPS, self._rows, self._cols, self._vals,
-        )  # fmt: skip
+            self._pts, state, sdir, self.tan_r, OPEN_EPS, self._rows, self._cols, self._vals
+        )
         data = np.bincount(self._inv, weights=self._vals[self._ff], minlength=self._nnz)
         K = sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_free, self.n_free))
         self._solves += 1
@@ -613,42 +569,8 @@ class RbsmSolver:
             )
 
     # ------------------------------------------------------------------ reporting
-    def reactions(self) -> np.ndarray:
-        """Force [Fx, Fy, M] the supports apply to every block (zero on free blocks), (n, 3)."""
-        R = self._P - self.F
-        R[self.model.blocks.kind == FREE] = 0.0
-        return R
-
-    def bond_states(self) -> np.ndarray:
-        """Per bond: BOND_INTACT, BOND_PARTLY_BROKEN (one Gauss point broken) or BOND_BROKEN."""
-        broken = (self.pstate != RK.INTACT).reshape(-1, 2).sum(axis=1)
-        return np.where(broken == 0, BOND_INTACT, np.where(broken == 1, BOND_PARTLY_BROKEN, 2))
-
-    def _bond_outputs(self):
-        """Per bond: state, broken points, normal and shear force (N/m, Σ w σ over its points)."""
-        w = self.p["w"]
-        fn = (w * self.sn).reshape(-1, 2).sum(axis=1)
-        fs = (w * self.ts).reshape(-1, 2).sum(axis=1)
-        broken = (self.pstate != RK.INTACT).reshape(-1, 2).sum(axis=1)
-        return self.bond_states(), broken, fn, fs
-
-    def bond_frame(self):
-        """Bond lines for a VTK frame (rockdem.solvers.rbsm.cells.bond_frame_data)."""
-        from rockdem.solvers.rbsm.cells import bond_frame_data
-
-        states, broken, fn, fs = self._bond_outputs()
-        return bond_frame_data(self.model, self.pos, states, broken, fn, fs)
-
-    def bond_table(self) -> str:
-        """Text of bonds.csv (rockdem.solvers.rbsm.cells.bond_table_csv)."""
-        from rockdem.solvers.rbsm.cells import bond_table_csv
-
-        mode = np.zeros(self.n_points, np.int64)
-        for e in self.events:
-            mode[e["point"]] = 1 if e["mode"] == "tension" else 2
-        states, _broken, fn, fs = self._bond_outputs()
-        return bond_table_csv(self.model, states, self.break_time, mode, fn, fs)
-
+    # (reactions, bond states and tables, history columns, contacts, energy, ledger:
+    # outputs.RbsmOutputs)
     def failure_message(self, status: int) -> str:
         when = f"at t = {self._time:.6g} (load step)"
         if status == COLLAPSE:
@@ -660,92 +582,6 @@ class RbsmSolver:
                 f"{len(self.events)} bond points had broken"
             )
         return f"{when} {self._message or f'status {status}'}"
-
-    def state_columns(self) -> dict:
-        return {
-            "x": self.pos[:, 0].copy(),
-            "y": self.pos[:, 1].copy(),
-            "rotation": self.pos[:, 2].copy(),
-            "vx": self.vmid[:, 0].copy(),
-            "vy": self.vmid[:, 1].copy(),
-            "omega": self.vmid[:, 2].copy(),
-            "bonds_broken": self._broken_per_block(),
-        }
-
-    def _broken_per_block(self) -> np.ndarray:
-        """Broken bond points on each block's faces (history column ``bonds_broken``)."""
-        broken = self.pstate != RK.INTACT
-        nb = self.model.blocks.n_blocks
-        p = self.p
-        count = np.bincount(p["a"][broken], minlength=nb) + np.bincount(
-            p["b"][broken], minlength=nb
-        )
-        return count.astype(np.float64)
-
-    def contacts(self) -> dict:
-        """The bond Gauss points (current positions), with bond state and stresses."""
-        p = self.p
-        bonds = self.model.bonds
-        u = self.u
-        a = p["a"]
-        point = (
-            bonds.pt_xy + u[a, :2] + u[a, 2:3] * np.column_stack([-p["ra"][:, 1], p["ra"][:, 0]])
-        )
-        n = p["normal"]
-        t = np.column_stack([-n[:, 1], n[:, 0]])
-        force_a = -(p["w"][:, None] * (self.sn[:, None] * n - self.ts[:, None] * t))
-        return {
-            "point": point,
-            "normal": -n.copy(),  # from b to a, like the DEM contacts
-            "gap": self.dn.copy(),
-            "length": p["w"].copy(),
-            "force": force_a,
-            "state": _CONTACT_STATE[self.pstate],
-            "block_a": a.copy(),
-            "block_b": p["b"].copy(),
-            "normal_stress": self.sn.copy(),
-            "shear_stress": self.ts.copy(),
-            "shear_displacement": self.ds.copy(),
-        }
-
-    def energy(self) -> dict:
-        p = self.p
-        closed = self.pstate != RK.OPEN
-        elastic = float(
-            np.sum(
-                p["w"][closed]
-                * (
-                    0.5 * self.sn[closed] ** 2 / p["kn"][closed]
-                    + 0.5 * self.ts[closed] ** 2 / p["ks"][closed]
-                )
-            )
-        )
-        return {
-            "elastic": elastic,
-            "external_work": self._work,
-            "dissipated": self._work - elastic,
-        }
-
-    def ledger(self) -> dict:
-        bonds = self.model.bonds
-        bs = self.bond_states()
-        modes = [e["mode"] for e in self.events]
-        return {
-            "dt": self.dt,
-            "solves": self._solves,
-            "active_set_iterations": self._active_iters,
-            "unconverged_equilibria": self._unconverged,
-            "n_bonds": int(bonds.n_bonds),
-            "n_bond_points": int(self.n_points),
-            "broken_points": int(np.sum(self.pstate != RK.INTACT)),
-            "broken_points_tension": modes.count("tension"),
-            "broken_points_shear": modes.count("shear"),
-            "bonds_intact": int(np.sum(bs == BOND_INTACT)),
-            "bonds_partly_broken": int(np.sum(bs == BOND_PARTLY_BROKEN)),
-            "bonds_broken": int(np.sum(bs == BOND_BROKEN)),
-            "break_events": self.events[:10000],
-            "max_displacement": float(np.max(np.abs(self.u[:, :2]))) if len(self.u) else 0.0,
-        }
 
 
 __all__ = ["RbsmSolver", "COLLAPSE", "failure_index", "first_crossing"]

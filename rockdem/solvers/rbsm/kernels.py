@@ -73,8 +73,14 @@ def _point_kinematics(pos, ia, ib, ra, rb, normal):
     return rax, ray, rbx, rby, nx, ny, dx * nx + dy * ny, -dx * ny + dy * nx
 
 
+def spring_points(p: dict) -> tuple:
+    """The point arrays of :func:`assemble_coo` as one tuple, built once per model from
+    ``BondTable.point_arrays``: (a, b, ra, rb, normal, w, kn, ks) (module docstring)."""
+    return (p["a"], p["b"], p["ra"], p["rb"], p["normal"], p["w"], p["kn"], p["ks"])
+
+
 @njit(cache=True)
-def assemble_coo(a, b, ra, rb, normal, w, kn, ks, state, sdir, tan_r, eps, rows, cols, vals):
+def assemble_coo(pts, state, sdir, tan_r, eps, rows, cols, vals):
     """Stiffness of every Gauss point in COO form (36 entries per point, 3 DOF per block).
 
     Local stiffness C (force on b = −w C δ + const) by state: INTACT and STICK
@@ -83,8 +89,11 @@ def assemble_coo(a, b, ra, rb, normal, w, kn, ks, state, sdir, tan_r, eps, rows,
     C (keeps a detached block's matrix regular; its huge displacement is then reported).
     K_point = w Lᵀ C L with δ = L [u_a, u_b], u = [ux, uy, θ] (small rotations).
 
+    pts : tuple (a, b, ra, rb, normal, w, kn, ks) — see :func:`spring_points`
+    state : (np,) int8 ; sdir : (np,) float64 (±1) ; tan_r : (np,) float64 ; eps : float
     rows, cols : (36 np,) int64 out ; vals : (36 np,) float64 out
     """
+    a, b, ra, rb, normal, w, kn, ks = pts
     for k in range(a.shape[0]):
         nx = normal[k, 0]
         ny = normal[k, 1]
@@ -126,6 +135,20 @@ def assemble_coo(a, b, ra, rb, normal, w, kn, ks, state, sdir, tan_r, eps, rows,
                 rows[base + 6 * i + j] = di
                 cols[base + 6 * i + j] = dj
                 vals[base + 6 * i + j] = ww * (l0[i] * cl0 + l1[i] * cl1)
+
+
+@njit(cache=True, inline="always")
+def _residual_clamp(ts, sn, c_r, tan_r):
+    """Trial shear stress ``ts`` returned to the residual envelope |τ| ≤ τ_lim of a broken
+    point, τ_lim = max(c_r + σn tan φ_r, 0) (Pa); returns (τ, τ_lim)."""
+    tl = c_r + sn * tan_r
+    if tl < 0.0:
+        tl = 0.0
+    if ts > tl:
+        ts = tl
+    elif ts < -tl:
+        ts = -tl
+    return ts, tl
 
 
 @njit(cache=True)
@@ -258,14 +281,7 @@ def bond_forces(
                 ts = 0.0
                 if dn <= 0.0:
                     sn = -knk * dn
-                    tl = strength[k, _C_R] + sn * strength[k, _TAN_R]
-                    if tl < 0.0:
-                        tl = 0.0
-                    ts = ksk * ds
-                    if ts > tl:
-                        ts = tl
-                    elif ts < -tl:
-                        ts = -tl
+                    ts, tl = _residual_clamp(ksk * ds, sn, strength[k, _C_R], strength[k, _TAN_R])
                     phist[k, PH_DP] = ds - ts / ksk
                     st = SLIP if abs(ts) >= tl else STICK
                 e_after = 0.5 * (sn * sn / knk + ts * ts / ksk)
@@ -534,13 +550,7 @@ def bond_step(bonds, pos, frc, time, step):
                     sn = 0.0
                     ts = 0.0
                 else:
-                    tl = strength[k, _C_R] + sn * strength[k, _TAN_R]
-                    if tl < 0.0:
-                        tl = 0.0
-                    if ts > tl:
-                        ts = tl
-                    elif ts < -tl:
-                        ts = -tl
+                    ts, _tl = _residual_clamp(ts, sn, strength[k, _C_R], strength[k, _TAN_R])
                 u_old = 0.5 * (sn_old * sn_old / knk + ts_old * ts_old / ksk)
                 u_new = 0.5 * (sn * sn / knk + ts * ts / ksk)
                 work = -0.5 * (sn_old + sn) * (dn - ph0[k, PD_DN]) + 0.5 * (ts_old + ts) * (
