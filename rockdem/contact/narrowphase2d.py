@@ -36,6 +36,8 @@ import math
 from numba import njit
 
 from rockdem.core.layout import (
+    CG_FX,
+    CG_FY,
     CG_GAP,
     CG_LEN,
     CG_NX,
@@ -149,14 +151,18 @@ def closest_feature(px, py, core, s0, s1, reach):
 
 
 @njit(cache=True, inline="always")
-def _along_edge(px, py, qx, qy, nx, ny, kind, ex0, ey0, ex1, ey1, fx, fy, band, w1x, w1y, w2x, w2y):
+def _along_edge(px, py, qx, qy, nx, ny, kind, edge, foot, band, walls):
     """Half the length of A's edge p→q lying on the contacted surface (see module doc).
 
     For a corner–edge contact the part is limited by the band of thickness ``band`` off B's
-    surface and by the extent of B's edge (ex0, ey0)→(ex1, ey1) from the foot (fx, fy). For a
-    corner–corner contact it is limited by the band and by the projection of B's adjacent edges
-    w1, w2 (vectors from B's corner) that run the same way as A's edge.
+    surface and by the extent of B's edge ``edge`` = (ex0, ey0, ex1, ey1) from the foot
+    ``foot`` = (fx, fy). For a corner–corner contact it is limited by the band and by the
+    projection of B's adjacent edges ``walls`` = (w1x, w1y, w2x, w2y) (vectors from B's corner)
+    that run the same way as A's edge. All in m, world frame; n = (nx, ny) the contact normal.
     """
+    ex0, ey0, ex1, ey1 = edge
+    fx, fy = foot
+    w1x, w1y, w2x, w2y = walls
     ux = qx - px
     uy = qy - py
     la = math.sqrt(ux * ux + uy * uy)
@@ -190,26 +196,46 @@ def _along_edge(px, py, qx, qy, nx, ny, kind, ex0, ey0, ex1, ey1, fx, fy, band, 
 
 
 @njit(cache=True, inline="always")
-def _emit(
-    out,
-    n,
-    capacity,
-    cint,
-    cgeo,
-    pair,
-    vertex,
-    kind,
-    feature,
-    blk_a,
-    blk_b,
-    joint,
-    px,
-    py,
-    nx,
-    ny,
-    gap,
-    length,
-):
+def _contact_length(core, kind, feat, b_range, v_prev, v_next, p, normal, foot, band):
+    """Contact length (m) of A's corner ``p`` = (px, py) against B's feature ``feat``: half the
+    part of each of A's two adjacent edges (to core vertices ``v_prev``, ``v_next``) on the
+    contacted surface (:func:`_along_edge`), at least half the band ``band`` = r_A + r_B.
+
+    ``b_range`` = (b0, b1): B's core vertex range; ``normal`` = (nx, ny); ``foot`` = (fx, fy)
+    the closest point of B's core.
+    """
+    b0, b1 = b_range
+    px, py = p
+    nx, ny = normal
+    if kind == KIND_EDGE:
+        e1 = feat + 1 if feat + 1 < b1 else b0
+        edge = (core[feat, 0], core[feat, 1], core[e1, 0], core[e1, 1])
+        walls = (0.0, 0.0, 0.0, 0.0)
+    else:
+        edge = (0.0, 0.0, 0.0, 0.0)
+        q_prev = feat - 1 if feat > b0 else b1 - 1
+        q_next = feat + 1 if feat + 1 < b1 else b0
+        walls = (
+            core[q_prev, 0] - core[feat, 0],
+            core[q_prev, 1] - core[feat, 1],
+            core[q_next, 0] - core[feat, 0],
+            core[q_next, 1] - core[feat, 1],
+        )
+    length = _along_edge(
+        px, py, core[v_prev, 0], core[v_prev, 1], nx, ny, kind, edge, foot, band, walls
+    ) + _along_edge(px, py, core[v_next, 0], core[v_next, 1], nx, ny, kind, edge, foot, band, walls)
+    if length < 0.5 * band:
+        length = 0.5 * band
+    return length
+
+
+@njit(cache=True, inline="always")
+def _emit(n, capacity, cint, cgeo, key, geo):
+    """Write contact row ``n`` if it fits the capacity; returns n + 1 (the count, which exceeds
+    the capacity on overflow). ``key`` = (pair, vertex, kind, feature, block_a, block_b, joint)
+    int64; ``geo`` = (px, py, nx, ny, gap, length) (m); the force columns start at zero."""
+    pair, vertex, kind, feature, blk_a, blk_b, joint = key
+    px, py, nx, ny, gap, length = geo
     if n < capacity:
         cint[n, CI_PAIR] = pair
         cint[n, CI_VERTEX] = vertex
@@ -224,8 +250,8 @@ def _emit(
         cgeo[n, CG_NY] = ny
         cgeo[n, CG_GAP] = gap
         cgeo[n, CG_LEN] = length
-        cgeo[n, 6] = 0.0
-        cgeo[n, 7] = 0.0
+        cgeo[n, CG_FX] = 0.0
+        cgeo[n, CG_FY] = 0.0
     return n + 1
 
 
@@ -464,63 +490,18 @@ def _detect(
                         continue
                 v_prev = v - 1 if v > a0 else a1 - 1
                 v_next = v + 1 if v + 1 < a1 else a0
-                if kind == KIND_EDGE:
-                    e1 = feat + 1 if feat + 1 < b1 else b0
-                    ex0 = core[feat, 0]
-                    ey0 = core[feat, 1]
-                    ex1 = core[e1, 0]
-                    ey1 = core[e1, 1]
-                    w1x = w1y = w2x = w2y = 0.0
-                else:
-                    ex0 = ey0 = ex1 = ey1 = 0.0
-                    q_prev = feat - 1 if feat > b0 else b1 - 1
-                    q_next = feat + 1 if feat + 1 < b1 else b0
-                    w1x = core[q_prev, 0] - core[feat, 0]
-                    w1y = core[q_prev, 1] - core[feat, 1]
-                    w2x = core[q_next, 0] - core[feat, 0]
-                    w2y = core[q_next, 1] - core[feat, 1]
-                band = ra + rb
-                length = _along_edge(
-                    px,
-                    py,
-                    core[v_prev, 0],
-                    core[v_prev, 1],
-                    nx,
-                    ny,
+                length = _contact_length(
+                    core,
                     kind,
-                    ex0,
-                    ey0,
-                    ex1,
-                    ey1,
-                    fx,
-                    fy,
-                    band,
-                    w1x,
-                    w1y,
-                    w2x,
-                    w2y,
-                ) + _along_edge(
-                    px,
-                    py,
-                    core[v_next, 0],
-                    core[v_next, 1],
-                    nx,
-                    ny,
-                    kind,
-                    ex0,
-                    ey0,
-                    ex1,
-                    ey1,
-                    fx,
-                    fy,
-                    band,
-                    w1x,
-                    w1y,
-                    w2x,
-                    w2y,
+                    feat,
+                    (b0, b1),
+                    v_prev,
+                    v_next,
+                    (px, py),
+                    (nx, ny),
+                    (fx, fy),
+                    ra + rb,
                 )
-                if length < 0.5 * band:
-                    length = 0.5 * band
                 joint = _joint_of(
                     edge_joint,
                     kind,
@@ -541,23 +522,11 @@ def _detect(
                 cx = 0.5 * (px - ra * nx + fx + rb * nx)
                 cy = 0.5 * (py - ra * ny + fy + rb * ny)
                 n = _emit(
-                    0,
                     n,
                     capacity,
                     cint,
                     cgeo,
-                    code,
-                    v,
-                    kind,
-                    feat,
-                    blk_a,
-                    blk_b,
-                    joint,
-                    cx,
-                    cy,
-                    nx,
-                    ny,
-                    gap,
-                    length,
+                    (code, v, kind, feat, blk_a, blk_b, joint),
+                    (cx, cy, nx, ny, gap, length),
                 )
     return n

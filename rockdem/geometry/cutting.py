@@ -282,28 +282,7 @@ def jointset_traces(
         spacing = float(spacing)
         if not (math.isfinite(spacing) and spacing > 0.0):
             raise ValueError(f"joint spacing is {spacing!r} m; expected a finite value > 0")
-        ext = (v - o) @ normal
-        tol = _ON_LINE_RTOL * _bbox_diagonal(v)
-        lo, hi = float(ext.min()) + tol, float(ext.max()) - tol
-        sides = []
-        for bound, sign in ((hi, 1.0), (-lo, -1.0)):
-            found, total = [], 0.0
-            while total < bound:
-                if len(found) > _MAX_LINES:
-                    raise ValueError(
-                        f"joint spacing {spacing:.6g} m gives more than {_MAX_LINES} lines "
-                        "(check the units)"
-                    )
-                batch = _lognormal_spacings(rng, spacing, spacing_scatter, 64)
-                for step in batch:
-                    total += float(step)
-                    if total >= bound:
-                        break
-                    found.append(sign * total)
-            sides.append(found)
-        offsets = np.array([*reversed(sides[1]), 0.0, *sides[0]])
-        offsets = offsets[(offsets > lo) & (offsets < hi)]
-        points = [(float(q[0]), float(q[1])) for q in o + offsets[:, None] * normal]
+        points = _scattered_points(rng, v, o, normal, spacing, spacing_scatter)
     n = len(points)
     angles = angle + (rng.normal(0.0, angle_scatter, n) if angle_scatter > 0 else np.zeros(n))
     period = None if trace_length is None else float(trace_length) + float(gap)
@@ -313,6 +292,45 @@ def jointset_traces(
         phases = np.full(n, float(trace_offset or 0.0))
     else:
         phases = rng.uniform(0.0, period, n)
+    return _lines_or_traces(v, points, angles, phases, period, spacing, trace_length, gap, joint)
+
+
+def _scattered_points(rng, v, o, normal, spacing: float, spacing_scatter: float) -> list:
+    """Points on the mean normal through ``o`` of the lines of a set with log-normal spacings
+    (mean ``spacing``, standard deviation ``spacing_scatter``, m), drawn outward from ``o`` —
+    the +n̂ side first, then the −n̂ side — until the domain ``v`` (n, 2) is crossed; the line
+    through ``o`` is kept. Returns [(x, y), ...] in increasing offset (m)."""
+    ext = (v - o) @ normal
+    tol = _ON_LINE_RTOL * _bbox_diagonal(v)
+    lo, hi = float(ext.min()) + tol, float(ext.max()) - tol
+    sides = []
+    for bound, sign in ((hi, 1.0), (-lo, -1.0)):
+        found, total = [], 0.0
+        while total < bound:
+            if len(found) > _MAX_LINES:
+                raise ValueError(
+                    f"joint spacing {spacing:.6g} m gives more than {_MAX_LINES} lines "
+                    "(check the units)"
+                )
+            batch = _lognormal_spacings(rng, spacing, spacing_scatter, 64)
+            for step in batch:
+                total += float(step)
+                if total >= bound:
+                    break
+                found.append(sign * total)
+        sides.append(found)
+    offsets = np.array([*reversed(sides[1]), 0.0, *sides[0]])
+    offsets = offsets[(offsets > lo) & (offsets < hi)]
+    return [(float(q[0]), float(q[1])) for q in o + offsets[:, None] * normal]
+
+
+def _lines_or_traces(
+    v, points, angles, phases, period, spacing, trace_length, gap, joint
+) -> list[JointLine]:
+    """The joint lines through ``points`` at ``angles`` (deg) — persistent when ``period``
+    (trace length + gap, m) is None, else cut into traces of ``trace_length`` (m) starting at
+    ``phases`` (m) along each line, only those crossing the domain ``v`` (n, 2); with
+    ``spacing`` None the one finite joint of the set (see :func:`jointset_traces`)."""
     out: list[JointLine] = []
     for k, point in enumerate(points):
         p = np.array(point)
