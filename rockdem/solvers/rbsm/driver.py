@@ -48,6 +48,7 @@ from rockdem.core.errors import SceneError
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions.bonds import ST_C, ST_C_R, ST_FT, ST_TAN_PHI, ST_TAN_PHI_R
 from rockdem.model.model import Model
+from rockdem.solvers.base import Solver
 from rockdem.solvers.rbsm import kernels as RK
 from rockdem.solvers.rbsm.outputs import RbsmOutputs
 from rockdem.solvers.rbsm.path import failure_index, first_crossing, velocity_displacement
@@ -75,7 +76,7 @@ MAX_EVENTS = 200_000
 MAX_DISPLACEMENT = 0.1
 
 
-class RbsmSolver(RbsmOutputs):
+class RbsmSolver(RbsmOutputs, Solver):
     """Static RBSM run driven by the runner's output events (see module docstring).
 
     Parameters
