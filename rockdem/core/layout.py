@@ -24,8 +24,10 @@ transfer between steps a linear merge and the contact order deterministic.
 
 from __future__ import annotations
 
-#: Spatial dimension of the model; the shear traction and shear displacement of a contact are
-#: vectors of N_SHEAR = DIM - 1 components in the contact plane.
+#: Spatial dimension of the model, defined here once: vertices and centroids are (n, DIM), a
+#: block's DOF row is [translation (DIM), rotation (N_ROT)], and the shear traction and shear
+#: displacement of a contact are vectors of N_SHEAR = DIM - 1 components in the contact plane.
+#: Two dimensions are DIM = 2 of this layout, not a separate one (3D, DIM = 3, is not built).
 DIM = 2
 N_SHEAR = DIM - 1
 
@@ -60,3 +62,5 @@ CH_DDA_UE = CH_LAW
 CH_DDA_FN = CH_LAW + 1
 #: Coulomb contact: last sliding direction (+1 / −1 along the tangent t).
 CH_DDA_SGN = CH_LAW + 3
+#: Rotational degrees of freedom per block: 1 in 2D (θ about the out-of-plane axis), 3 in 3D.
+N_ROT = DIM * (DIM - 1) // 2
