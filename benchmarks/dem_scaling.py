@@ -219,6 +219,13 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
         "chat": getattr(s, "chat", np.zeros((1, 1), np.int64)).copy(),
     }  # fmt: skip
     env["core"] = env["world"] = env["core_world"]
+    # The step kernels take argument tuples (rockdem.solvers.dem.state) of the same copies.
+    env["contacts"] = (nint, ngeo, nhist, nflag)
+    env["state"] = K.pack_state(
+        s.sim.copy(), s.isim.copy(), env["acc"], pos, env["vel"], env["vmid"], env["frc"],
+        env["ref_pos"], s.pos0, env["core_world"], env["chat"],
+    )  # fmt: skip
+    env["blocks"], env["laws"], env["motion"] = s.pack_blocks(b.kind), s._laws, s._motion
     # Number of contacts of the new detection (also fills the new arrays for the later kernels).
     nc = int(_rep(1, detect_contacts_2d, _bind(detect_contacts_2d, env)))
     env["n"] = env["n_new"] = nc

@@ -144,32 +144,9 @@ def _forces_loop():
     bonds = no_bonds()
 
     @njit
-    def loop(
-        reps, n, cint, cgeo, chist, cflag, pos, vel, jl, params, dt, size, frc, acc, m3, kd, cfg,
-        chat, bd
-    ):  # fmt: skip
+    def loop(reps, n, contacts, state, blocks, laws, cfg, bd):
         for _ in range(reps):
-            contact_forces(
-                n,
-                cint,
-                cgeo,
-                chist,
-                cflag,
-                pos,
-                vel,
-                jl,
-                params,
-                dt,
-                size,
-                frc,
-                acc,
-                m3,
-                kd,
-                0.0,
-                bd,
-                cfg,
-                chat,
-            )
+            contact_forces(n, contacts, state, blocks, laws, cfg, bd)
 
     return lambda *args: loop(*args, bonds)
 
@@ -182,6 +159,7 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
     """
     import rockdem  # noqa: F401  (configures the numba cache)
     from rockdem.model.model import build_model
+    from rockdem.solvers.dem import kernels as K
     from rockdem.solvers.dem.driver import DemSolver
 
     model = build_model(wall_scene(bricks, law, LAW_PARAMS[law]))
@@ -202,25 +180,16 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
 
     def timed(vel):
         chist, cflag = buf.chist.copy(), buf.cflag.copy()
-        args = (
-            n,
-            buf.cint,
-            buf.cgeo.copy(),
-            chist,
-            cflag,
-            solver.pos,
-            vel,
-            model.joint_law,
-            model.params,
-            solver.dt,
-            solver.size,
-            frc,
-            acc,
-            solver.mass3,
-            b.kind,
-            solver.cfg,
-            solver.chat.copy(),
-        )
+        cfg = solver.cfg.copy()
+        cfg[K.C_NORMAL_DAMPING] = 0.0  # no contact damping
+        sim = solver.sim.copy()
+        sim[K.S_DT] = solver.dt
+        state = K.pack_state(
+            sim, solver.isim, acc, solver.pos, vel, solver.vmid, frc, solver.ref_pos,
+            solver.pos0, solver.core_world, solver.chat.copy(),
+        )  # fmt: skip
+        contacts = (buf.cint, buf.cgeo.copy(), chist, cflag)
+        args = (n, contacts, state, solver.pack_blocks(b.kind), solver._laws, cfg)
         loop(2, *args)
         best = math.inf
         for _ in range(inner):

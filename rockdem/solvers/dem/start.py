@@ -59,9 +59,9 @@ import math
 
 import numpy as np
 
+from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.geometry.blocks import FIXED, FREE
 from rockdem.interactions.bolts import BS_DP, BS_DP_TRIAL, BS_STEP, BS_W, BS_W_TRIAL
-from rockdem.model.model import MotionTables
 from rockdem.scene.scene import START_CHOICES
 from rockdem.solvers.dem import kernels as K
 
@@ -87,14 +87,12 @@ SLIP_STEPS = 200
 SLIP_NORMAL_DAMPING = 0.5
 
 
-def _no_motion() -> MotionTables:
-    return MotionTables(
-        block=np.zeros(0, np.int64),
-        kind=np.zeros(0, np.int64),
-        offsets=np.zeros(1, np.int64),
-        table=np.zeros((1, 3)),
-        cumulative=np.zeros((1, 2)),
-    )
+def _no_motion() -> tuple:
+    """Motion tuple of the kernels without driven blocks (:func:`.state.pack_motion`)."""
+    return K.pack_motion(
+        np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((1, 3)),
+        np.zeros((1, 2)),
+    )  # fmt: skip
 
 
 def supported_blocks(solver) -> np.ndarray:
@@ -105,8 +103,8 @@ def supported_blocks(solver) -> np.ndarray:
 
     b = solver.model.blocks
     nc = solver._detect_now()
-    ia = solver.new.cint[:nc, K.CI_BLOCK_A]
-    ib = solver.new.cint[:nc, K.CI_BLOCK_B]
+    ia = solver.new.cint[:nc, CI_BLOCK_A]
+    ib = solver.new.cint[:nc, CI_BLOCK_B]
     graph = coo_matrix((np.ones(nc), (ia, ib)), shape=(b.n_blocks, b.n_blocks))
     _, label = connected_components(graph, directed=False)
     anchored = np.zeros(label.max() + 1, bool)
@@ -183,49 +181,13 @@ def equilibrate(
     solver.cfg[K.C_KE_FLOOR] = 0.5 * solver._m_size2 * (K.KE_FLOOR_SPEED / solver.dt) ** 2
     solver.isim[K.I_REBUILD] = 1
     motion = _no_motion()
-    start = solver.pos.copy()
+    blocks = solver.pack_blocks(kind)
     step0 = solver.steps
     updates0 = int(solver.isim[K.I_UPDATES])
-    gave_up = None
-    converged = False
-    rises = 0
-    ke_last = math.inf
-    chunks = 0
-    moved = 0.0
     try:
-        while solver.steps - step0 < max_steps:
-            n = min(SETTLE_CHUNK, max_steps - (solver.steps - step0))
-            status = solver._run_chunk(n, kind, motion)
-            if solver._grow(status):
-                continue
-            d = solver.pos[moving] - start[moving]
-            moved = float(
-                np.max(np.hypot(d[:, 0], d[:, 1]) + b.radius[moving] * np.abs(d[:, 2]), initial=0.0)
-            )
-            if status == K.EQUILIBRIUM or (
-                status == K.OK and float(solver.acc[K.A_MAX_UNBAL]) == 0.0
-            ):
-                converged = True
-                break
-            if status != K.OK:
-                gave_up = solver.failure_message(status)
-                break
-            if moved > limit:
-                gave_up = (
-                    f"a block moved {moved:.3g} m (more than {limit:.3g} m) with friction "
-                    "locked: no equilibrium near the placed configuration"
-                )
-                break
-            chunks += 1
-            ke = float(solver.acc[K.A_KINETIC])
-            rises = rises + 1 if (chunks > SETTLE_WARMUP and ke > ke_last) else 0
-            ke_last = ke
-            if mechanism_check and rises >= KE_RISES:
-                gave_up = (
-                    f"the kinetic energy kept rising for {KE_RISES * SETTLE_CHUNK} steps with "
-                    "friction locked: a mechanism, no equilibrium near the placed configuration"
-                )
-                break
+        converged, gave_up, moved = _settle(
+            solver, blocks, motion, moving, limit, max_steps, mechanism_check
+        )
     finally:
         for i, v in saved.items():
             solver.cfg[i] = v
@@ -242,6 +204,53 @@ def equilibrate(
         solver.restore_state(before)
         solver.compute_seconds = compute
     return report
+
+
+def _settle(solver, blocks, motion, moving, limit, max_steps, mechanism_check):
+    """The chunks of :func:`equilibrate` (the solver's settings already set); returns
+    ``converged``, ``gave_up`` (None or why) and the largest displacement (m) of a block in
+    ``moving`` (n_blocks,) bool since the call."""
+    b = solver.model.blocks
+    start = solver.pos.copy()
+    step0 = solver.steps
+    gave_up = None
+    converged = False
+    rises = 0
+    ke_last = math.inf
+    chunks = 0
+    moved = 0.0
+    while solver.steps - step0 < max_steps:
+        n = min(SETTLE_CHUNK, max_steps - (solver.steps - step0))
+        status = solver._run_chunk(n, blocks, motion)
+        if solver._grow(status):
+            continue
+        d = solver.pos[moving] - start[moving]
+        moved = float(
+            np.max(np.hypot(d[:, 0], d[:, 1]) + b.radius[moving] * np.abs(d[:, 2]), initial=0.0)
+        )
+        if status == K.EQUILIBRIUM or (status == K.OK and float(solver.acc[K.A_MAX_UNBAL]) == 0.0):
+            converged = True
+            break
+        if status != K.OK:
+            gave_up = solver.failure_message(status)
+            break
+        if moved > limit:
+            gave_up = (
+                f"a block moved {moved:.3g} m (more than {limit:.3g} m) with friction "
+                "locked: no equilibrium near the placed configuration"
+            )
+            break
+        chunks += 1
+        ke = float(solver.acc[K.A_KINETIC])
+        rises = rises + 1 if (chunks > SETTLE_WARMUP and ke > ke_last) else 0
+        ke_last = ke
+        if mechanism_check and rises >= KE_RISES:
+            gave_up = (
+                f"the kinetic energy kept rising for {KE_RISES * SETTLE_CHUNK} steps with "
+                "friction locked: a mechanism, no equilibrium near the placed configuration"
+            )
+            break
+    return converged, gave_up, moved
 
 
 def release(solver) -> None:
