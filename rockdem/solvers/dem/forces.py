@@ -146,24 +146,6 @@ def _face_setup(cint, cgeo, chist, cflag, e1, e2, joint_law, params, size, blend
 
 
 @njit(cache=True, inline="always")
-def _next_face(n, cint, cgeo, chist, cflag, c, joint_law, params, size, blend):
-    """The face of the piece pair whose rows start at ``c``: its two end rows (-1, -1 when the
-    pair is no face or the law keeps lumped ends), the first row after the pair, and the two
-    ends' effective overlaps (m)."""
-    f1, f2, end = face_ends(n, cint, cgeo, c)
-    ov1 = 0.0
-    ov2 = 0.0
-    if f1 >= 0:
-        ok, ov1, ov2, _u = _face_setup(
-            cint, cgeo, chist, cflag, f1, f2, joint_law, params, size, blend
-        )
-        if not ok:
-            f1 = -1
-            f2 = -1
-    return f1, f2, end, ov1, ov2
-
-
-@njit(cache=True, inline="always")
 def _lock_save(chist, cflag, c):
     """Shear stress, failed flag and the first four law-state columns of contact ``c``, kept
     across a friction-locked update (the settle)."""
@@ -192,50 +174,24 @@ def _lock_restore(chist, cflag, c, saved, ks_dus):
 
 
 @njit(cache=True, inline="always")
-def _sliding_capacity(vel, a, b, tx, ty, rax, ray, rbx, rby, prm, failed, sn, dt):
-    """Shear capacity (Pa) of a closed Coulomb contact that is sliding, else 0 (chatter
-    statistics): it slides when its blocks' relative tangential velocity moves it past its
-    whole elastic shear range in one step and is not mostly rotation."""
-    vt = (vel[a, 0] - vel[b, 0]) * tx + (vel[a, 1] - vel[b, 1]) * ty
-    spin = abs(vel[a, 2]) * math.sqrt(rax * rax + ray * ray) + abs(vel[b, 2]) * math.sqrt(
-        rbx * rbx + rby * rby
-    )
-    tan_phi, coh, _ten = strength(prm, failed)
-    cap = coh + sn * tan_phi
-    if cap > 0.0 and abs(vt) * dt * prm[1] > cap and abs(vt) > 2.0 * spin:
-        return cap
-    return 0.0
-
-
-@njit(cache=True, inline="always")
-def _viscous_stress(mass3, kind, a, b, beta, kn, length, sn, vn):
+def _viscous_stress(mass_a, mass_b, kind_a, kind_b, beta, kn, length, sn, vn):
     """Viscous normal stress σ_v = −c_n v_n / L (Pa), c_n = 2 β √(m_eff kn L), of a compressed
     contact (0 when open); it never makes the normal stress tensile. m_eff is the reduced mass
-    of the two blocks (the free block's mass against a fixed or driven one)."""
+    of the two blocks (the free block's mass against a fixed or driven one). Scalars only: an
+    array passed to an inlined helper costs a reference count per contact."""
     sv = 0.0
     if sn > 0.0:
-        if kind[b] != FREE:
-            m_eff = mass3[a, 0]
-        elif kind[a] != FREE:
-            m_eff = mass3[b, 0]
+        if kind_b != FREE:
+            m_eff = mass_a
+        elif kind_a != FREE:
+            m_eff = mass_b
         else:
-            m_eff = mass3[a, 0] * mass3[b, 0] / (mass3[a, 0] + mass3[b, 0])
+            m_eff = mass_a * mass_b / (mass_a + mass_b)
         cn = 2.0 * beta * math.sqrt(m_eff * kn * length)
         sv = -cn * vn / length
         if sn + sv < 0.0:
             sv = -sn
     return sv
-
-
-@njit(cache=True, inline="always")
-def _add_force(frc, a, b, fx, fy, rax, ray, rbx, rby):
-    """Contact force (fx, fy) (N/m) at lever arms ra, rb (m): on block a, minus it on b."""
-    frc[a, 0] += fx
-    frc[a, 1] += fy
-    frc[a, 2] += rax * fy - ray * fx
-    frc[b, 0] -= fx
-    frc[b, 1] -= fy
-    frc[b, 2] -= rbx * fy - rby * fx
 
 
 @njit(cache=True)
@@ -331,9 +287,14 @@ def contact_forces(n, contacts, state, blocks, laws, cfg, bonds):
     ov2 = 0.0
     for c in range(n):
         if faces and c == group_end:
-            f1, f2, group_end, ov1, ov2 = _next_face(
-                n, cint, cgeo, chist, cflag, c, joint_law, params, size, blend
-            )
+            f1, f2, group_end = face_ends(n, cint, cgeo, c)
+            if f1 >= 0:
+                ok, ov1, ov2, _u = _face_setup(
+                    cint, cgeo, chist, cflag, f1, f2, joint_law, params, size, blend
+                )
+                if not ok:
+                    f1 = -1
+                    f2 = -1
         j = cint[c, CI_JOINT]
         if j < 0:
             return c
@@ -392,10 +353,16 @@ def contact_forces(n, contacts, state, blocks, laws, cfg, bonds):
             chat[a, CH_TOUCH] = 1
             chat[b, CH_TOUCH] = 1
             if law == COULOMB_ID:
-                cap = _sliding_capacity(
-                    vel, a, b, tx, ty, rax, ray, rbx, rby, params[j], cflag[c, CF_FAILED], sn, dt
-                )
-                if cap > 0.0:
+                # Sliding friction against capacity (chatter statistics): a contact counts as
+                # sliding when its blocks' relative tangential velocity moves it past its whole
+                # elastic shear range in one step and is not mostly rotation.
+                vt = (vel[a, 0] - vel[b, 0]) * tx + (vel[a, 1] - vel[b, 1]) * ty
+                spin = abs(vel[a, 2]) * math.sqrt(rax * rax + ray * ray) + abs(
+                    vel[b, 2]
+                ) * math.sqrt(rbx * rbx + rby * rby)
+                tan_phi, coh, _ten = strength(params[j], cflag[c, CF_FAILED])
+                cap = coh + sn * tan_phi
+                if cap > 0.0 and abs(vt) * dt * params[j, 1] > cap and abs(vt) > 2.0 * spin:
                     slide_friction += abs(ts) * length
                     slide_capacity += cap * length
                     slide_n += 1
@@ -403,7 +370,9 @@ def contact_forces(n, contacts, state, blocks, laws, cfg, bonds):
             openings += 1
         if beta > 0.0:
             vn = vrx * nx + vry * ny
-            sv = _viscous_stress(mass3, kind, a, b, beta, params[j, 0], length, sn, vn)
+            sv = _viscous_stress(
+                mass3[a, 0], mass3[b, 0], kind[a], kind[b], beta, params[j, 0], length, sn, vn
+            )
             # Trapezoid work of the viscous stress over the step (the leapfrog's work identity
             # pairs the forces at both ends of a step with the displacement between them).
             viscous -= 0.5 * (chist[c, CH_SV] + sv) * length * vn * dt
@@ -413,7 +382,12 @@ def contact_forces(n, contacts, state, blocks, laws, cfg, bonds):
         fy = length * (sn * ny - ts * ty)
         cgeo[c, CG_FX] = fx
         cgeo[c, CG_FY] = fy
-        _add_force(frc, a, b, fx, fy, rax, ray, rbx, rby)
+        frc[a, 0] += fx
+        frc[a, 1] += fy
+        frc[a, 2] += rax * fy - ray * fx
+        frc[b, 0] -= fx
+        frc[b, 1] -= fy
+        frc[b, 2] -= rbx * fy - rby * fx
         if cflag[c, CF_STATE] != 0:
             sum_force += math.sqrt(fx * fx + fy * fy)
             n_active += 1
