@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 import rockdem
-from rockdem import cli, runner, validate
+from rockdem import cli, validate
 from rockdem.cli import main
 from rockdem.core.errors import SceneError
+from rockdem.runner import runner
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
@@ -351,7 +352,7 @@ def test_dda_first_wall_chunk_is_one_step(tmp_path, monkeypatch):
     steps (minutes on a 2 500-block model). It is now one step, then measured."""
     from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda.step import PAUSED
+    from rockdem.solvers.dda.state import PAUSED
 
     model = build_model(rockdem.load_scene(_short("v1_incline_dda", tmp_path, 0.05)))
     make_solver(model).advance(0.01)  # compiled (or loaded from the cache) before timing
@@ -401,7 +402,7 @@ def test_dda_restores_a_checkpoint_with_more_contacts_than_a_fresh_buffer():
     bit."""
     from rockdem.model.model import build_model
     from rockdem.solvers import make_solver
-    from rockdem.solvers.dda.step import PAUSED
+    from rockdem.solvers.dda.state import PAUSED
 
     model = build_model(_settling_grid())
     a = make_solver(model)
