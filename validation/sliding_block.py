@@ -22,7 +22,7 @@ diagnostics marked "as placed" start from zero contact force).
 Expected: a = g (sin θ − cos θ tan φ) (φ < θ, else no motion), d(t) = ½ a t² along the slope,
 measured as the centroid displacement projected on the down-slope direction (cos θ, −sin θ).
 
-Tolerances (the same in ``--quick`` and in tests/test_validation_v1.py):
+Tolerances (the same in ``--quick`` and in tests/validation/test_validation_v1.py):
 
 * d > 0.5 m: |d − d_exact| / d_exact ≤ 1 % (VALIDATION.md).
 * d ≤ 0.5 m: |d − d_exact| ≤ 5 mm. This is the 1 % tolerance evaluated at the 0.5 m threshold,
