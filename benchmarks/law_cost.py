@@ -21,13 +21,11 @@ Figures (ns per contact-update, best of ``--rounds``):
    the law), repeated from a compiled loop on the settled wall's contacts, once at rest and
    once with every course moving 1 mm/s faster than the one below (bed joints slide);
 
-each relative to Coulomb (target ≤ 2×). Then the Coulomb wall's same figures in two temporary
-git worktrees — the last commit without these laws (before; ``--before REF`` to choose) and the
-same commit with this work's files copied in (after: the law files, the lab, and the DEM
-contact loop, DEM driver and narrow phase, which differ from the before commit's only by this
-work — ``OWN_FILES``), so that other edits do not enter the comparison — each measured in
-fresh processes, alternating (target: within 5 %). The worktrees are removed at the end.
-Nothing is asserted: the script measures and prints.
+each relative to Coulomb (target ≤ 2×). Then the Coulomb wall's same figures in
+this working tree (after) and in a temporary git worktree of ``--before REF`` (before; default
+HEAD, i.e. the uncommitted change; e.g. ``--before 88302bb`` for the issue-11 layout), each tree
+measured by its own copy of this script in fresh processes, alternating (target: within 5 %). The
+temporary worktree is removed at the end. Nothing is asserted: the script measures and prints.
 """
 
 from __future__ import annotations
@@ -68,29 +66,6 @@ LAW_PARAMS = {
     ),
     "rate-state": dict(kn=1e10, ks=1e10, mu0=0.6, a=0.01, b=0.015, dc=1e-5),
 }
-
-#: Files of this work copied over the "before" commit to make the "after" tree.
-OWN_FILES = [
-    "rockdem/laws/__init__.py",
-    "rockdem/laws/base.py",
-    "rockdem/laws/coulomb.py",
-    "rockdem/laws/dispatch.py",
-    "rockdem/laws/barton_bandis.py",
-    "rockdem/laws/bilinear_coulomb.py",
-    "rockdem/laws/continuously_yielding.py",
-    "rockdem/laws/rate_state.py",
-    "rockdem/laws/shear.py",
-    "rockdem/lab/__init__.py",
-    "rockdem/lab/driver.py",
-    "rockdem/lab/dem.py",
-    # the DEM contact loop and its ledger (the elastic energy is evaluated when the ledger is
-    # read, not in every step) and the narrow phase (keeps dilated contacts): identical to the
-    # "before" commit's but for this work's changes
-    "rockdem/solvers/dem/kernels.py",
-    "rockdem/solvers/dem/driver.py",
-    "rockdem/contact/narrowphase2d.py",
-]  # (model.py's capability check runs at build time only: not copied, so that other engineers'
-#    uncommitted edits of model.py stay out of the "after" tree)
 
 
 # --------------------------------------------------------------------------- the wall
@@ -238,62 +213,40 @@ def _run_in(tree: Path, laws: list[str], args) -> dict:
     return data["rows"][0]
 
 
-def before_ref(repo: Path) -> str:
-    """The last commit without these laws: the parent of the commit that added
-    rockdem/laws/barton_bandis.py, or HEAD while that file is uncommitted."""
-    cmd = [
-        "git",
-        "-C",
-        str(repo),
-        "log",
-        "--diff-filter=A",
-        "--format=%H",
-        "--",
-        "rockdem/laws/barton_bandis.py",
-    ]
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.split()
-    return f"{out[-1]}^" if out else "HEAD"
-
-
 def compare_head(args, repo: Path) -> dict:
+    """The Coulomb wall's figures in this working tree (after) and in a temporary git worktree
+    of ``--before`` (default HEAD: the uncommitted change), each tree measured by its own copy
+    of this script in fresh processes, alternating."""
     base = Path(tempfile.mkdtemp(prefix="rockdem-bench-"))
-    before, after = base / "before", base / "after"
-    ref = args.before or before_ref(repo)
+    before = base / "before"
+    ref = args.before or "HEAD"
     sha = subprocess.run(
         ["git", "-C", str(repo), "rev-parse", "--short", ref],
         check=True,
         capture_output=True,
         text=True,
     ).stdout.strip()
-    print(f"   before = {ref} ({sha}); after = the same commit with this work's law files")
-    trees = []
+    print(f"   before = {ref} ({sha}); after = this working tree")
     try:
-        for t in (before, after):
-            subprocess.run(
-                ["git", "-C", str(repo), "worktree", "add", "--detach", str(t), sha],
-                check=True,
-                capture_output=True,
-            )
-            trees.append(t)
-        for f in OWN_FILES + ["benchmarks/law_cost.py"]:
-            (after / f).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(repo / f, after / f)
-        shutil.copy2(repo / "benchmarks/law_cost.py", before / "benchmarks/law_cost.py")
+        subprocess.run(
+            ["git", "-C", str(repo), "worktree", "add", "--detach", str(before), sha],
+            check=True,
+            capture_output=True,
+        )
         # warm the numba caches of both trees (compilation is not measured)
-        for t in trees:
+        for t in (before, repo):
             _run_in(t, ["coulomb"], argparse.Namespace(bricks=50, steps=20, reps=2))
         rows = {"before": [], "after": []}
         for _ in range(args.rounds):
-            for name, t in (("before", before), ("after", after)):
+            for name, t in (("before", before), ("after", repo)):
                 rows[name].append(_run_in(t, ["coulomb"], args))
         return rows
     finally:
-        for t in trees:
-            subprocess.run(
-                ["git", "-C", str(repo), "worktree", "remove", "--force", str(t)],
-                check=False,
-                capture_output=True,
-            )
+        subprocess.run(
+            ["git", "-C", str(repo), "worktree", "remove", "--force", str(before)],
+            check=False,
+            capture_output=True,
+        )
         shutil.rmtree(base, ignore_errors=True)
 
 
@@ -317,7 +270,7 @@ def main(argv=None) -> int:
     ap.add_argument("--compare-only", action="store_true", help="only the before/after part")
     ap.add_argument(
         "--before",
-        help="git ref of the 'before' tree (default: the last commit without these laws)",
+        help="git ref of the 'before' tree (default: HEAD)",
     )
     ap.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
