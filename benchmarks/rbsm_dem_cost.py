@@ -14,7 +14,7 @@ density 2500 kg/m³) on a fixed rigid base, gravity, one Coulomb joint (kn = ks 
 
 Both runs use the same Δt (the smaller of the two critical steps), so the per-step figures
 compare like with like. Printed per N: blocks, contacts, bond points, ns per step per block for
-both runs, the ratio, and the bond kernel alone (rbsm_kernels.bond_step, same state) in ns per
+both runs, the ratio, and the bond kernel alone (rbsm.kernels.bond_step, same state) in ns per
 bond point. The script only measures and prints.
 """
 

@@ -10,7 +10,7 @@ validation). Phases: mesh + model build (cells → blocks, shared faces, bond ta
 (the matrix is symmetric positive definite: SuperLU, minimum degree on Aᵀ + A, diagonal
 pivots), and two load steps (the factorisation is reused while no bond state changes: a
 triangular solve and the failure checks only).
-The explicit bond kernel (rbsm_kernels.bond_forces) is timed over 200 calls on the same bonds.
+The explicit bond kernel (rbsm.kernels.bond_forces) is timed over 200 calls on the same bonds.
 The script only measures and prints.
 """
 

@@ -138,7 +138,7 @@ def cantilever_rows(quick: bool) -> list[Check]:
 
 
 def bar_wave(n_wave=10, n_cells=100, E=1e9, rho=2500.0, courant=0.1):
-    """Standing wave in a fixed–fixed chain of square cells through rbsm_kernels.bond_forces."""
+    """Standing wave in a fixed–fixed chain of square cells through rbsm.kernels.bond_forces."""
     from rbsm_common import bar_model
 
     from rockdem.solvers.rbsm import kernels as RK

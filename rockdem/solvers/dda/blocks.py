@@ -194,7 +194,7 @@ def stretch_minus_identity(bs, b, wx, wy):
     The rounded surface of a deformable block is the affine image F (core ⊕ disc): the surface
     point r n beside a core corner (body frame Rᵀ n) is at F X_core + V r n, i.e. the rounding
     offset is stretched by V. A step's solve moves that surface point with the strain (the
-    strain acts at the surface, dda_contacts._delta), so the next step must measure the gap
+    strain acts at the surface, dda/contact_gaps.py), so the next step must measure the gap
     from the stretched offset too, or every step starts with a spurious penetration change
     (V − I) r n — ε r, which times a 50 E penalty is of the order of the contact force itself
     for a slender block (issue 22). 2D polar decomposition: R = R(atan2(F21 − F12, F11 + F22)).

@@ -11,7 +11,7 @@ Water (``[water]``, :mod:`rockdem.interactions.water`)
     at the phreatic polyline's kinks and where the head changes sign, each part a trapezoidal
     load −p n of resultant R = γw l (h0 + h1)/2 at its centre of pressure P (fraction
     (h0 + 2 h1)/(3 (h0 + h1)) of the part). With X, Y linear along the part, ∫ t X dl = R n X(P)
-    exactly, so the generalised load of the part is Tᵀ(P) f (f = −R n; ``dda_blocks.t_row``):
+    exactly, so the generalised load of the part is Tᵀ(P) f (f = −R n; ``blocks.t_row``):
     force, moment about the centroid (rotation column) and the work-conjugate loads of the
     constant strains, (∫ f_x X, ∫ f_y Y, ½ ∫ (f_x Y + f_y X)) — the whole load is exact on the
     step's start geometry, rigid part and strain part alike. Ledger: the work of the constant
@@ -46,7 +46,7 @@ Bonds (``[[mesh]]`` + ``[[bond]]``, :mod:`rockdem.interactions.bonds`)
     Contacts of pairs with an intact point are compacted out of the step's contact list
     (``drop_bonded_contacts``). Strength is checked after each accepted step (``bond_commit``);
     points past it break then, without redoing the step (one-step lag), and their spring
-    energy is dissipated. The bonded cells are made near-rigid by the setup (dda_setup).
+    energy is dissipated. The bonded cells are made near-rigid by the setup (dda/setup.py).
 """
 
 from __future__ import annotations

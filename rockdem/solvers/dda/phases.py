@@ -320,7 +320,7 @@ def start_step(nc, ctl, blk, geo, cur, cwk, water, springs, bonds):
         isim[I_BAD] = bad
         sim[S_BAD_VALUE] = ratio
         return UNSTABLE_OVERLAP
-    # Water and bolt terms on the start-of-step geometry (dda_interactions).
+    # Water and bolt terms on the start-of-step geometry (dda/interactions.py).
     if cfg[C_WATER] != 0.0:
         W.water_terms(
             bs, ublk, w_on, outline_offsets, outline_body, w_xs, w_zs, cfg[C_GAMMA_W], wload

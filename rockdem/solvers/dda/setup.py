@@ -106,7 +106,7 @@ def resolve(model) -> dict:
         [mats[model.material_names[k]].young or 0.0 for k in b.material], dtype=float
     )
     # Laws DDA cannot use were refused by build_model (JointLaw.refused_by / provides); the
-    # others enter through their tangent stiffness and traction update (dda_contacts.py).
+    # others enter through their tangent stiffness and traction update (dda/contact_states.py).
     for j, law in enumerate(model.joint_law):
         if law == COULOMB_ID and model.params[j, TAN_PSI] > 0.0:
             notes.append(

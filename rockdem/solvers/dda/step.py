@@ -274,7 +274,7 @@ def run_chunk(
     swapped = 0
     isim = ctl[1]
     tmp = np.zeros(8)
-    t4 = np.zeros((4, 6))  # scratch of the spring terms (dda_interactions)
+    t4 = np.zeros((4, 6))  # scratch of the spring terms (dda/interactions.py)
     while True:
         phase = isim[I_PHASE]
         nc = isim[I_NCONT]

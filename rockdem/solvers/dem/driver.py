@@ -168,7 +168,7 @@ class DemSolver(Solver):
         self._remaining = 0
         self._chunk_steps = 64
         self.compute_seconds = 0.0
-        # Chatter statistics per block (dem_kernels.N_CHAT) and the report of the start.
+        # Chatter statistics per block (dem.state.N_CHAT) and the report of the start.
         self.chat = np.zeros((nb, K.N_CHAT), np.int64)
         self.start_info: dict = {"start": "as-placed", "requested": "as-placed"}
         self._pack()

@@ -268,7 +268,7 @@ def chatter(self) -> dict:
 
 
 def bond_frame(self):
-    """Bond lines for a VTK frame (None without bonds), see rbsm_dem.DemBonds.frame."""
+    """Bond lines for a VTK frame (None without bonds), see rbsm.cells.DemBonds.frame."""
     return self.bonds.frame(self.pos, self.steps) if self.bonds.n_points else None
 
 

@@ -9,7 +9,7 @@ Every kernel works on the bond *Gauss points* (two per bond, see
     normal (np, 2)            unit face normal from a to b in the initial configuration
     w (np,)                   length share of the point (m): half the face length
     kn, ks (np,)              spring stiffness per unit length (Pa/m)
-    strength (np, 5)          ft, c, tan φ, tan φ_r, c_r (rbsm_bonds.ST_*)
+    strength (np, 5)          ft, c, tan φ, tan φ_r, c_r (interactions.bonds.ST_*)
 
 Relative displacement δ = u_b(x) − u_a(x) at the point, δn = δ·n (opening positive),
 δs = δ·t with t = (−n_y, n_x) (the layout of rockdem.contact: tangent = normal turned +90°).
@@ -41,7 +41,7 @@ RETIRED = 4
 PH_DP, PH_DS, PH_TAU, PH_SN = range(4)
 N_PHIST = 4
 
-# Strength columns (same as rbsm_bonds.ST_*).
+# Strength columns (same as interactions.bonds.ST_*).
 _FT, _C, _TAN, _TAN_R, _C_R = range(5)
 
 
@@ -376,7 +376,7 @@ def pair_tables(a: np.ndarray, b: np.ndarray, n_blocks: int):
 
 
 # ----------------------------------------------------------------------------- DEM hook
-# The DEM step carries the bonds as one tuple ``bonds`` (built by rbsm_dem.DemBonds); the
+# The DEM step carries the bonds as one tuple ``bonds`` (built by rbsm.cells.DemBonds); the
 # explicit solver never looks inside it. Its state parts are double-buffered: buffer
 # ``bint[BI_CUR]`` holds the committed state; a step reads it and writes the other buffer, which
 # becomes committed when the step succeeds (the step counter has moved on when the next step
@@ -465,7 +465,7 @@ def bond_step(bonds, pos, frc, time, step):
     Parameters
     ----------
     bonds : tuple
-        The bond tuple (B_* layout; rbsm_dem.DemBonds).
+        The bond tuple (B_* layout; rbsm.cells.DemBonds).
     pos : (n_blocks, 3) float64
         [x, y, θ] at time t (m, rad).
     frc : (n_blocks, 3) float64, in/out
