@@ -545,7 +545,17 @@ def _sigint_at_record(n: int):
 def test_ctrl_c_writes_a_checkpoint_and_says_how_to_resume(tmp_path, monkeypatch, capsys):
     """Ctrl-C (a real SIGINT) in the middle of a run: exit 130 with one line naming the
     --resume command, a checkpoint of the state at the interruption; resuming gives the
-    uninterrupted run's files bit for bit. Without checkpoints: a plain KeyboardInterrupt."""
+    uninterrupted run's files bit for bit. Without checkpoints: a plain KeyboardInterrupt.
+    Run as from a terminal: a background job (``pytest &`` without job control) starts with
+    SIGINT ignored, and a process that ignores SIGINT is right not to act on it."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _ctrl_c_run(tmp_path, monkeypatch, capsys)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_run(tmp_path, monkeypatch, capsys):
     path = _scene_file(
         tmp_path / "s", duration=0.1, extra_output="checkpoint = { every_seconds = 600 }"
     )
