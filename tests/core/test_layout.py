@@ -90,9 +90,15 @@ def test_no_import_against_the_dependency_direction():
     )
 
 
+def _sources():
+    """The package's own modules (not the validation scripts an installed rockdem carries as
+    data in ``rockdem/_data``)."""
+    return [p for p in sorted(PACKAGE.rglob("*.py")) if "_data" not in p.relative_to(PACKAGE).parts]
+
+
 def _functions():
     """(path, node, is_kernel) of every function of the package."""
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in _sources():
         tree = ast.parse(path.read_text("utf-8"))
         for node in ast.walk(tree):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
@@ -104,9 +110,7 @@ def test_modules_and_functions_stay_small():
     """Issue 11's size limits: no module over 600 lines, no Python function over 120 lines,
     no compiled kernel over 200 lines."""
     too_long = [
-        f"{p}: {n} lines"
-        for p in sorted(PACKAGE.rglob("*.py"))
-        if (n := p.read_text("utf-8").count("\n")) > 600
+        f"{p}: {n} lines" for p in _sources() if (n := p.read_text("utf-8").count("\n")) > 600
     ]
     for path, node, kernel in _functions():
         length = node.end_lineno - node.lineno + 1
