@@ -411,10 +411,11 @@ def test_sigkill_in_stage_2_then_resume_is_byte_identical(tmp_path):
     )
     ck2 = killed / "stage-2-excavate-toe" / CHECKPOINT_FILE
     try:
-        deadline = time.monotonic() + 120.0
+        # A wall-clock wait, not a result: the child may compile kernels on a loaded machine.
+        deadline = time.monotonic() + 600.0
         while not ck2.exists():
             assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "no stage-2 checkpoint after 120 s"
+            assert time.monotonic() < deadline, "no stage-2 checkpoint after 600 s"
             time.sleep(0.005)
         delay = random.uniform(0.0, 0.2)
         time.sleep(delay)
