@@ -45,6 +45,9 @@ class Method:
         Runs a staged analysis (``[[stage]]`` tables).
     strength_reduction : bool
         Can run the strength-reduction factor of safety (``rockdem fos``).
+    solver_class_3d : str or None
+        ``"module:Class"`` of the method's solver for 3D scenes (``[scene] dim = 3``); None:
+        the method runs 2D scenes only.
     """
 
     name: str
@@ -58,6 +61,12 @@ class Method:
     face_loads: bool
     stages: bool
     strength_reduction: bool
+    solver_class_3d: str | None = None
+
+    @property
+    def dims(self) -> tuple[int, ...]:
+        """The spatial dimensions the method runs: (2,) or (2, 3)."""
+        return (2,) if self.solver_class_3d is None else (2, 3)
 
 
 #: Every solver method, by ``[solver] method`` name (the order is the order of the docs).

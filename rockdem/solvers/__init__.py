@@ -15,24 +15,32 @@ from rockdem.core.errors import SolverError
 from rockdem.core.methods import METHODS
 
 
-def solver_class(name: str) -> type:
-    """The solver class of the ``[solver] method`` ``name`` (imported on first use).
+def solver_class(name: str, dim: int = 2) -> type:
+    """The solver class of the ``[solver] method`` ``name`` for ``dim`` = 2 or 3 (imported on
+    first use).
 
     Raises
     ------
     SolverError
-        ``name`` is not a method of :data:`~rockdem.core.methods.METHODS`.
+        ``name`` is not a method of :data:`~rockdem.core.methods.METHODS`, or it does not run
+        ``dim``-dimensional scenes.
     """
     method = METHODS.get(name)
     if method is None:
         raise SolverError(f"solver method {name!r} is not available; known: {sorted(METHODS)}")
-    module, _, cls = method.solver_class.partition(":")
+    where = method.solver_class if dim == 2 else method.solver_class_3d
+    if where is None or dim not in (2, 3):
+        runs = [m.name for m in METHODS.values() if dim in m.dims]
+        raise SolverError(
+            f"solver method {name!r} does not run {dim}D scenes; methods that do: {runs}"
+        )
+    module, _, cls = where.partition(":")
     return getattr(importlib.import_module(module), cls)
 
 
 def make_solver(model):
     """The solver object for the scene's ``[solver] method``."""
-    return solver_class(model.scene.solver.method)(model)
+    return solver_class(model.scene.solver.method, model.blocks.dim)(model)
 
 
 __all__ = ["make_solver", "solver_class"]
