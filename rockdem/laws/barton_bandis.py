@@ -404,7 +404,7 @@ def barton_bandis_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
     Same arguments as :func:`rockdem.laws.coulomb.coulomb_update` (``dus``: the shear increment,
-    N_SHEAR components, m); law state: S_DIL (u_dil, m), S_KAPPA (plastic shear path κ, m).
+    1 (2D) or 2 (3D) components, m); law state: S_DIL (u_dil, m), S_KAPPA (plastic shear path κ, m).
     The mobilisation runs on the trial's magnitude, the return to Barton's curve is radial,
     and "riding up" the asperities means shearing away from the mated position (us · τ* ≥ 0).
     Returns the energy dissipated per unit contact length (J/m²).

@@ -234,7 +234,8 @@ def bilinear_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
     Same arguments and return value as :func:`rockdem.laws.coulomb.coulomb_update` (``dus``: the
-    shear increment, N_SHEAR components, m): column CH_LAW holds the accumulated dilation (m);
+    shear increment, 1 (2D) or 2 (3D) components, m): column CH_LAW holds the accumulated
+    dilation (m);
     returns the energy dissipated per unit contact length (J/m²).
     """
     kn = prm[KN]

@@ -57,13 +57,16 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US, N_SHEAR
+from rockdem.core.layout import CF_FAILED, CF_STATE, CH_LAW, CH_SN, CH_TS, CH_US
 from rockdem.laws.base import PARAM_WIDTH, STIFFNESS_CAP, JointLaw, Param
 from rockdem.laws.shear import (
     add_shear_displacement,
     along_increment,
     clear_shear,
+    component_column,
     increment_norm,
+    n_components,
+    row_components,
     shear_component,
     shear_is_zero,
     shear_norm,
@@ -313,12 +316,13 @@ def _spring(chist, c, ks):
 
 
 @njit(cache=True, inline="always")
-def _direction_code(first, norm):
-    """What S_DIR remembers of a direction whose first component is ``first`` (the vector's
-    norm ``norm``): its sign ±1 — in 2D the direction itself; with N_SHEAR > 1 a stand-in (the
-    sign of the first component) until the law keeps the last direction as a vector."""
-    if N_SHEAR == 1:
-        return unit(first, norm)
+def _direction_code(first, norm, n):
+    """What S_DIR remembers of a direction whose first component is ``first`` (the vector of
+    ``n`` components has norm ``norm``): its sign ±1 — in 2D the direction itself; in 3D a
+    stand-in (the sign of the first component) until the law keeps the last direction as a
+    vector."""
+    if n == 1:
+        return unit(first, norm, n)
     return 1.0 if first >= 0.0 else -1.0
 
 
@@ -326,10 +330,10 @@ def _direction_code(first, norm):
 def _new_component(chist, c, i, k, dus, grow, cap, norm, tmax):
     """(τ_old, τ_new) of component ``i``: τ_new = τ_old + k Δus_i (``grow``), then radially
     returned to |τ| = tmax when the new traction's norm ``norm`` exceeds it (``cap``)."""
-    t_old = chist[c, CH_TS + i]
+    t_old = chist[c, component_column(CH_TS, i)]
     t = t_old + k * shear_component(dus, i) if grow else t_old
     if cap:
-        t = tmax * unit(t, norm)
+        t = tmax * unit(t, norm, n_components(dus))
     return t_old, t
 
 
@@ -337,12 +341,12 @@ def _new_component(chist, c, i, k, dus, grow, cap, norm, tmax):
 def cy_update(prm, chist, cflag, c, overlap, dus):
     """Update the tractions of contact ``c`` for one step (see the module docstring).
 
-    ``dus``: the shear increment (N_SHEAR components, m). Shear runs along the increment's
+    ``dus``: the shear increment (1 (2D) or 2 (3D) components, m). Shear runs along the increment's
     direction d = Δus/|Δus|: τm = σn tan φm along d, F from the old traction's component along
     d, Δτ = F ks Δus, then a radial return onto |τ| ≤ σn tan φm. Law state: S_DIL (u_dil, m),
     S_UP (up, m), S_R (r), S_DIR (last direction). S_DIR is the sign of the last increment,
-    a one-component memory: with N_SHEAR > 1 the reversal test would need the last direction
-    as a vector (N_SHEAR state columns). Returns the energy dissipated per unit contact length
+    a one-component memory: in 3D the reversal test would need the last direction
+    as a vector (two state columns). Returns the energy dissipated per unit contact length
     (J/m²).
     """
     u_dil = chist[c, S_DIL]
@@ -378,7 +382,7 @@ def cy_update(prm, chist, cflag, c, overlap, dus):
     grow = moved != 0.0
     k = 0.0
     if grow:
-        d = _direction_code(shear_component(dus, 0), moved)
+        d = _direction_code(shear_component(dus, 0), moved, n_components(dus))
         if last != 0.0 and d != last:
             r = along_increment(chist, c, dus, moved) / tmax if tmax > 0.0 else 0.0
             if r > R_MAX:
@@ -403,14 +407,15 @@ def cy_update(prm, chist, cflag, c, overlap, dus):
     du = shear_component(dus, 0)
     t_old, t_new = _new_component(chist, c, 0, k, dus, grow, cap, a_new, tmax)
     work = 0.5 * (t_old + t_new) * du
-    turn = unit(du, moved) * (t_new - t_old)
+    n = n_components(dus)
+    turn = unit(du, moved, n) * (t_new - t_old)
     chist[c, CH_TS] = t_new
-    for q in range(1, N_SHEAR):
+    for q in range(1, n):
         du = shear_component(dus, q)
         t_old, t_new = _new_component(chist, c, q, k, dus, grow, cap, a_new, tmax)
         work += 0.5 * (t_old + t_new) * du
-        turn += unit(du, moved) * (t_new - t_old)
-        chist[c, CH_TS + q] = t_new
+        turn += unit(du, moved, n) * (t_new - t_old)
+        chist[c, component_column(CH_TS, q)] = t_new
     if grow:
         dup = moved - turn / ks if ks > 0.0 else moved
     else:
@@ -445,7 +450,7 @@ def cy_tangent(prm, chist, cflag, c, overlap):
     ks = shear_stiffness(prm, sigma)
     tmax = sigma * math.tan(bounding_friction(prm, chist[c, S_UP]))
     a = shear_norm(chist, c, CH_TS)
-    d = _direction_code(chist[c, CH_TS], a)
+    d = _direction_code(chist[c, CH_TS], a, row_components(chist))
     last = chist[c, S_DIR]
     if last != 0.0 and last != d:
         f = 1.0  # continuing along τ reverses the last increment: elastic restart

@@ -167,16 +167,16 @@ def coulomb_update(prm, chist, cflag, c, overlap, dus):
         Packed parameter row (see module constants).
     chist : (C, N_CHIST) float64
         Contact history (see :mod:`rockdem.core.layout`): σn (Pa, compression +), the shear
-        traction τ (Pa, N_SHEAR components from CH_TS), the accumulated shear displacement us
-        (m, N_SHEAR components from CH_US), then law state; column CH_LAW holds the accumulated
-        dilation u_dil (m). Updated in place for row ``c``.
+        traction τ (Pa, 1 (2D) or 2 (3D) components from CH_TS), the accumulated shear
+        displacement us (m, same components from CH_US), then law state; column CH_LAW holds the
+        accumulated dilation u_dil (m). Updated in place for row ``c``.
     cflag : (C, N_CFLAG) int8
         Contact state (open / stick / slip) and "peak passed" flag; updated in place.
     c : int
         Contact row.
     overlap : float
         Current normal overlap un = −gap (m); negative when the contact is open.
-    dus : tuple of N_SHEAR floats (or a float when N_SHEAR = 1)
+    dus : float (2D) or tuple of 2 floats (3D)
         Shear displacement increment of this step (m) in the contact plane.
 
     Returns

@@ -16,9 +16,9 @@ Entry points (all ``@njit``, callable from any solver kernel; none allocates or 
     Explicit update of contact ``c``'s tractions and law state for one step (the DEM traction
     update; an implicit solver calls it once a step has converged to commit the state — on a
     copy of the row while iterating, since it updates the row in place). ``dus`` is the shear
-    displacement increment, a vector in the contact plane: a tuple of N_SHEAR floats (m), or a
-    float when N_SHEAR = 1 (2D); the shear traction and displacement are the N_SHEAR-column
-    blocks CH_TS and CH_US of the row (:mod:`rockdem.laws.shear`).
+    displacement increment, a vector in the contact plane: a float in 2D, a tuple of two floats
+    in 3D (m); the shear traction and displacement are the shear-component blocks CH_TS and
+    CH_US of the row (:mod:`rockdem.laws.shear`).
 ``elastic_energy_density(law_id, prm, sn, ts) -> J/m²``
     Energy stored in the contact springs at normal stress ``sn`` and shear stress magnitude
     ``ts`` = |τ| (only τ² enters: a signed component in 2D gives the same).
@@ -101,7 +101,7 @@ def update_traction(law_id, prm, chist, cflag, c, overlap, dus, dt, length):
         Contact history and flags, row ``c`` updated in place.
     overlap : float
         Normal overlap −gap (m).
-    dus : tuple of N_SHEAR floats, or float when N_SHEAR = 1
+    dus : float (2D) or tuple of 2 floats (3D), m
         Shear displacement increment (m) over the step, in the contact plane.
     dt : float
         Step (s): rate-dependent laws use the slip rate dus / dt.

@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import CF_STATE, CH_LAW, CH_SN, CH_TS, N_SHEAR
+from rockdem.core.layout import CF_STATE, CH_LAW, CH_SN, CH_TS
 from rockdem.laws.base import PARAM_WIDTH, JointLaw, Param
 from rockdem.laws.shear import (
     add_shear_displacement,
@@ -70,6 +70,7 @@ from rockdem.laws.shear import (
     commit_return,
     commit_trial,
     increment_norm,
+    n_components,
     shear_component,
     shear_norm_sq,
     shear_work,
@@ -267,7 +268,11 @@ def solve_stress(x_tr, ln_k, y_guess):
             return x_tr  # deficit below ~20 ulp of x_tr: y = x_tr to round-off
         d = math.exp(t)
         y = x_tr - d if d < 0.5 * x_tr else 0.5 * x_tr
-    if 0.0 < y_guess < hi:
+    # The guess must stay clear of x_tr: a few ulp below it, ln(x_tr − y) is round-off, the
+    # Newton step g/g' (g' ~ 1/(x_tr − y)) is below the convergence test and the loop would
+    # return the guess as the root. A 3D contact's guess τ·τ*/|τ*| rounds there when the
+    # increment is zero (the 2D guess is then x_tr exactly and is refused by `< hi`).
+    if 0.0 < y_guess < hi and hi - y_guess > 1e-12 * hi:
         y = y_guess
     if not y > 0.0:
         y = 0.5 * hi
@@ -296,7 +301,8 @@ def solve_stress(x_tr, ln_k, y_guess):
 @njit(cache=True, inline="always")
 def rate_state_update(prm, chist, cflag, c, overlap, dus, dt):
     """Update the tractions of contact ``c`` for one step of Δt = ``dt`` (see the module
-    docstring); ``dus`` is the shear increment (N_SHEAR components, m). The slip rate solves
+    docstring); ``dus`` is the shear increment (1 (2D) or 2 (3D) components, m). The slip rate
+    solves
     the scalar problem on the trial's magnitude, the traction returns radially along the trial
     (S_V: the slip rate along it, signed by the trial's sign in 2D). Returns the energy
     dissipated per unit contact length (J/m²)."""
@@ -329,8 +335,8 @@ def rate_state_update(prm, chist, cflag, c, overlap, dus, dt):
         # K = ks Δt / (σn a C),  C = exp(Ψ/a) / (2 V0)
         ln_k = math.log(ks * dt * 2.0 * prm[V0] / sa) - psi_a
         s = 1.0
-        if N_SHEAR == 1:
-            s = unit(chist[c, CH_TS] + ks * shear_component(dus, 0), a_tr)
+        if n_components(dus) == 1:
+            s = unit(chist[c, CH_TS] + ks * shear_component(dus, 0), a_tr, 1)
         y = solve_stress(x_tr, ln_k, along_trial(chist, c, CH_TS, ks, dus, a_tr) / sa)
         work, new_sq = commit_return(chist, c, ks, dus, a_tr, sa * y)
         # V = 2 V0 sinh(y) e^(−Ψ/a), from the friction law itself (no cancellation)
