@@ -259,6 +259,168 @@ def polyhedron_mass_properties(vertices, faces) -> tuple[float, np.ndarray, np.n
     ref = v.mean(axis=0)[None, :]
     vol, first, second = volume_moments(v, tri, np.zeros(len(tri), np.int64), ref, 1)
     volume = float(vol[0])
-    d = first[0] / volume
+    with np.errstate(divide="ignore", invalid="ignore"):  # zero volume: nan centroid
+        d = first[0] / volume
     jc = second[0] - volume * np.outer(d, d)
     return volume, ref[0] + d, inertia_from_second_moment(jc)
+
+
+_PLANAR_RTOL = 1e-9  # a vertex off its face plane by more than this × size: non-planar face
+_CONVEX_RTOL = 1e-9  # a vertex outside a face plane by more than this × size: non-convex
+_VOLUME_RTOL = 1e-12  # |volume| below this × size³ is "zero volume"
+
+
+def _fault(where: str, what: str) -> SceneError:
+    return SceneError(what, where=where)
+
+
+def _check_indices(v: np.ndarray, faces, name: str) -> None:
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
+        raise _fault(name, f"vertices must be (n >= 4, 3), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise _fault(name, f"vertex {int(np.argmax(~np.isfinite(v).all(axis=1)))} is not finite")
+    if len(faces) < 4:
+        raise _fault(name, f"{len(faces)} faces, a closed polyhedron needs at least 4")
+    for k, f in enumerate(faces):
+        ids = np.asarray(f)
+        if len(ids) < 3 or ids.dtype.kind not in "iu":
+            raise _fault(name, f"face {k} {list(f)}: expected at least 3 integer vertex ids")
+        if ids.min() < 0 or ids.max() >= len(v):
+            raise _fault(name, f"face {k} {list(f)}: vertex ids must be in 0..{len(v) - 1}")
+        if len(np.unique(ids)) != len(ids):
+            raise _fault(name, f"face {k} {list(f)}: a vertex appears twice in the loop")
+
+
+def _check_shell(faces, name: str) -> None:
+    """Every undirected edge in exactly two faces, which run it in opposite directions."""
+    directed: dict[tuple[int, int], int] = {}
+    for k, f in enumerate(faces):
+        for a, b in zip(f, list(f[1:]) + [f[0]], strict=True):
+            e = (int(a), int(b))
+            if e in directed:
+                raise _fault(
+                    name,
+                    f"faces {directed[e]} and {k} both run edge {e[0]}→{e[1]} in the same "
+                    "direction: inconsistent orientation (every loop must be counter-clockwise "
+                    "seen from outside)",
+                )
+            directed[e] = k
+    for (a, b), k in directed.items():
+        if (b, a) not in directed:
+            others = [j for (p, q), j in directed.items() if {p, q} == {a, b}]
+            raise _fault(
+                name,
+                f"open shell: edge {min(a, b)}–{max(a, b)} (face {k}) is in {len(others)} "
+                "face(s), expected exactly 2",
+            )
+
+
+def _check_planes(v, faces, name, size):
+    normals, ds = [], []
+    for k, f in enumerate(faces):
+        p = v[list(f)]
+        r = p - p.mean(axis=0)  # relative: no cancellation far from the origin
+        area_vec = 0.5 * np.cross(r, np.roll(r, -1, axis=0)).sum(axis=0)
+        norm = np.linalg.norm(area_vec)
+        if norm <= (_VOLUME_RTOL * size) * size:
+            raise _fault(name, f"face {k} {list(f)} has zero area")
+        n = area_vec / norm
+        off = (p - p.mean(axis=0)) @ n
+        worst = int(np.argmax(np.abs(off)))
+        if abs(off[worst]) > _PLANAR_RTOL * size:
+            raise _fault(
+                name,
+                f"face {k} is not planar: vertex {f[worst]} is {abs(off[worst]):.3g} m off "
+                f"the face's mean plane (limit {_PLANAR_RTOL * size:.3g} m = 1e-9 × block size)",
+            )
+        normals.append(n)
+        ds.append(float(n @ p.mean(axis=0)))
+    return np.array(normals), np.array(ds)
+
+
+def validate_polyhedron(vertices, faces, name: str, piece: int | None = None) -> None:
+    """Refuse a piece that is not a closed, outward-oriented, convex polyhedron.
+
+    One :class:`SceneError` per fault, naming the block and what is wrong: bad shapes or ids,
+    an edge not shared by exactly two faces (open shell) or run twice in the same direction
+    (inconsistent orientation), a zero-area or non-planar face (a vertex more than 1e-9 × size
+    off its plane), faces oriented inward (negative volume), zero volume, or a non-convex piece
+    (a vertex more than 1e-9 × size outside a face plane). Size = bounding-box diagonal.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64, m
+    faces : list of list of int — loops counter-clockwise seen from outside
+    name : str — block name for the messages
+    piece : int, optional — piece index, named in the messages when given
+    """
+    name = f"block '{name}'" + ("" if piece is None else f" piece {piece}")
+    v = np.asarray(vertices, np.float64)
+    _check_indices(v, faces, name)
+    _check_shell(faces, name)
+    size = _size(v)
+    normals, ds = _check_planes(v, faces, name, size)
+    volume = polyhedron_mass_properties(v, faces)[0]
+    if abs(volume) <= _VOLUME_RTOL * size**3:
+        raise _fault(name, f"zero volume ({volume:.3g} m³)")
+    if volume < 0.0:
+        raise _fault(
+            name,
+            f"faces are oriented inward (volume {volume:.6g} m³): loops must be "
+            "counter-clockwise seen from outside",
+        )
+    out = v @ normals.T - ds  # (m, nf): > 0 outside a face plane
+    vi, fi = np.unravel_index(int(np.argmax(out)), out.shape)
+    if out[vi, fi] > _CONVEX_RTOL * size:
+        raise _fault(
+            name,
+            f"non-convex piece: vertex {vi} is {out[vi, fi]:.3g} m outside the plane of face "
+            f"{fi}; give a concave block as several convex pieces",
+        )
+
+
+def block_from_pieces(name: str, pieces, tags=None, tol_rtol: float = 1e-9) -> PolyhedronGeometry:
+    """A block (one rigid body) from one or more convex pieces, validated and tagged.
+
+    Each piece is validated (:func:`validate_polyhedron`, named ``'<name>' piece k``). A face
+    that coincides with a face of another piece of the block (same plane with opposite normals,
+    same centroid and area to ``tol_rtol`` × block size) is tagged :data:`INTERNAL_FACE`. A
+    concave block should be split so that pieces meet on whole faces: a face only partly
+    covered by another piece keeps its tag (harmless for contacts — pieces of one block never
+    interact — but drawn in outputs).
+
+    Parameters
+    ----------
+    name : str
+    pieces : list of (vertices (m, 3), faces list[list[int]])
+    tags : list of (nf,) int64 per piece, optional (default :data:`NO_JOINT`)
+    """
+    where = f"block '{name}'"
+    if len(pieces) == 0:
+        raise _fault(where, "no pieces")
+    out, rows = [], []
+    for k, (v, faces) in enumerate(pieces):
+        v = np.asarray(v, np.float64)
+        validate_polyhedron(v, faces, name, piece=k)
+        t = np.full(len(faces), NO_JOINT, np.int64) if tags is None else np.array(tags[k])
+        if t.shape != (len(faces),):
+            raise _fault(where, f"piece {k}: {len(faces)} faces but tags of shape {t.shape}")
+        out.append((v, [list(map(int, f)) for f in faces], t.astype(np.int64)))
+        for j, f in enumerate(faces):
+            p = v[list(f)]
+            r = p - p.mean(axis=0)
+            area_vec = 0.5 * np.cross(r, np.roll(r, -1, axis=0)).sum(axis=0)
+            area = np.linalg.norm(area_vec)
+            rows.append((k, j, area_vec / area, p.mean(axis=0), area))
+    size = _size(np.concatenate([p[0] for p in out]))
+    tol = tol_rtol * size
+    for a in range(len(rows)):
+        for b in range(a + 1, len(rows)):
+            ka, ja, na, ca, aa = rows[a]
+            kb, jb, nb, cb, ab = rows[b]
+            if ka == kb or na @ nb > -1.0 + 1e-9:
+                continue
+            if np.linalg.norm(ca - cb) < tol and abs(aa - ab) < tol * size:
+                out[ka][2][ja] = INTERNAL_FACE
+                out[kb][2][jb] = INTERNAL_FACE
+    return PolyhedronGeometry(name, out)
