@@ -18,6 +18,7 @@ before a run (vectorised over all blocks: 1e5 blocks assemble in about a second)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -26,6 +27,7 @@ from rockdem.core.errors import SceneError
 from rockdem.core.layout3d import DIM3, N_DOF3, N_ROT3
 from rockdem.geometry.polyhedron import (
     PolyhedronGeometry,
+    cross_rows,
     fan_triangles,
     inertia_from_second_moment,
     volume_moments,
@@ -149,7 +151,7 @@ def _flatten(geoms: list[PolyhedronGeometry]):
     np.cumsum(n_face, out=face_offsets[1:])
     fvo = np.zeros(len(sizes) + 1, np.int64)
     np.cumsum(sizes, out=fvo[1:])
-    local = np.fromiter((i for f in flat for i in f), np.int64, int(fvo[-1]))
+    local = np.fromiter(chain.from_iterable(flat), np.int64, int(fvo[-1]))
     face_piece = np.repeat(np.arange(len(n_face)), n_face)
     fv = local + vertex_offsets[:-1][np.repeat(face_piece, sizes)]
     return (
@@ -230,7 +232,7 @@ def _face_planes(vertices, face_vertex_offsets, face_vertices):
     nxt[face_vertex_offsets[1:] - 1] = face_vertex_offsets[:-1]
     p, q = vertices[face_vertices], vertices[face_vertices[nxt]]
     starts = face_vertex_offsets[:-1]
-    area_vec = 0.5 * np.add.reduceat(np.cross(p, q), starts, axis=0)
+    area_vec = 0.5 * np.add.reduceat(cross_rows(p, q), starts, axis=0)
     area = np.linalg.norm(area_vec, axis=1)
     normal = area_vec / area[:, None]
     mean = np.add.reduceat(p, starts, axis=0) / sizes[:, None]

@@ -184,6 +184,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
     if not np.any(side < 0):
         return None, whole
     m = len(v)
+    s_list, side_list = s.tolist(), side.tolist()  # Python scalars: fast in the loops below
     cut: dict[tuple[int, int], int] = {}
     new_points = []
     halves = ([], []), ([], [])  # (faces, tags) of the part below, above
@@ -191,7 +192,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
         lo, hi = [], []
         for k in range(len(f)):
             a, b = f[k], f[k + 1 - len(f)]
-            sa, sb = side[a], side[b]
+            sa, sb = side_list[a], side_list[b]
             if sa <= 0:
                 lo.append(a)
             if sa >= 0:
@@ -200,7 +201,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
                 key = (a, b) if a < b else (b, a)
                 c = cut.get(key)
                 if c is None:
-                    lam = s[a] / (s[a] - s[b])
+                    lam = s_list[a] / (s_list[a] - s_list[b])
                     new_points.append(v[a] + lam * (v[b] - v[a]))
                     c = cut[key] = m + len(new_points) - 1
                 lo.append(c)
@@ -416,7 +417,12 @@ def cut_domain3d(
 
 
 def _sorted_geometries(pieces: list, prefix: str, q: float) -> list[PolyhedronGeometry]:
-    means = np.array([p[0].mean(axis=0) for p in pieces]).reshape(-1, 3)
+    if not pieces:
+        return []
+    counts = np.fromiter((len(p[0]) for p in pieces), np.int64, len(pieces))
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    allv = np.concatenate([p[0] for p in pieces])
+    means = np.add.reduceat(allv, starts, axis=0) / counts[:, None]
     key = np.round(means / q)
     order = np.lexsort((key[:, 0], key[:, 1], key[:, 2]))
     return [PolyhedronGeometry(f"{prefix}{k}", [pieces[i]]) for k, i in enumerate(order.tolist())]

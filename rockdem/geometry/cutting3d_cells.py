@@ -221,5 +221,7 @@ def _final_tags(piece, fams):
         if tags[k] == _SENTINEL - 9:
             raise RuntimeError("cut_by_cells: a virtual face survived clipping by the domain")
         if _SENTINEL - 2 <= tags[k] <= _SENTINEL:
-            tags[k] = face_tag_on_family(fams[_SENTINEL - tags[k]], v[f].mean(axis=0))
+            fam = fams[_SENTINEL - tags[k]]
+            finite = not math.isinf(fam.radius)
+            tags[k] = face_tag_on_family(fam, v[f].mean(axis=0)) if finite else fam.joint
     return v, faces, tags

@@ -13,7 +13,9 @@ shell, positive volume, convexity). This module imports only numpy and scipy.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -52,7 +54,7 @@ def faces_to_csr(faces) -> tuple[np.ndarray, np.ndarray]:
     sizes = np.fromiter((len(f) for f in faces), np.int64, len(faces))
     offsets = np.zeros(len(faces) + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    flat = np.fromiter((i for f in faces for i in f), np.int64, int(offsets[-1]))
+    flat = np.fromiter(chain.from_iterable(faces), np.int64, int(offsets[-1]))
     return offsets, flat
 
 
@@ -98,13 +100,22 @@ def order_face_loop(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
     -------
     (k,) int64 : permutation, sorted by the angle about the points' mean.
     """
-    u = np.cross(normal, [1.0, 0.0, 0.0])
-    if np.dot(u, u) < 0.1:
-        u = np.cross(normal, [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    w = np.cross(normal, u)  # (u, w, normal) right-handed: angle from u towards w is CCW
+    nx, ny, nz = (float(c) for c in normal)
+    # u = normal × (the axis least aligned with it), w = normal × u: (u, w, normal) is a
+    # right-handed frame, so the angle from u towards w is counter-clockwise about normal.
+    # Scalar arithmetic: this runs once per cut face, where np.cross's overhead dominated.
+    k = min(range(3), key=lambda i: abs((nx, ny, nz)[i]))
+    if k == 0:
+        u = (0.0, nz, -ny)
+    elif k == 1:
+        u = (-nz, 0.0, nx)
+    else:
+        u = (ny, -nx, 0.0)
+    norm = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    u = (u[0] / norm, u[1] / norm, u[2] / norm)
+    w = (ny * u[2] - nz * u[1], nz * u[0] - nx * u[2], nx * u[1] - ny * u[0])
     r = points - points.mean(axis=0)
-    return np.argsort(np.arctan2(r @ w, r @ u), kind="stable")
+    return np.argsort(np.arctan2(r @ np.array(w), r @ np.array(u)), kind="stable")
 
 
 def polyhedron_from_points(points) -> tuple[np.ndarray, list[list[int]]]:
@@ -166,6 +177,15 @@ def polyhedron_from_points(points) -> tuple[np.ndarray, list[list[int]]]:
     return p[corners].copy(), faces
 
 
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross's axis handling costs ~3× more)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def fan_triangles(face_vertex_offsets: np.ndarray, face_vertices: np.ndarray):
     """Fan triangulation of every face loop (valid for convex faces).
 
@@ -213,19 +233,16 @@ def volume_moments(vertices, tri, tri_group, ref, n_groups):
     a = vertices[tri[:, 0]] - p
     b = vertices[tri[:, 1]] - p
     c = vertices[tri[:, 2]] - p
-    v = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+    v = np.einsum("ij,ij->i", a, cross_rows(b, c)) / 6.0
     s = a + b + c
-    outer = (
-        a[:, :, None] * a[:, None, :]
-        + b[:, :, None] * b[:, None, :]
-        + c[:, :, None] * c[:, None, :]
-        + s[:, :, None] * s[:, None, :]
-    )
     vol = np.bincount(tri_group, v, n_groups)
-    first = np.zeros((n_groups, 3))
-    second = np.zeros((n_groups, 3, 3))
-    np.add.at(first, tri_group, (v / 4.0)[:, None] * s)
-    np.add.at(second, tri_group, (v / 20.0)[:, None, None] * outer)
+    first = np.stack([np.bincount(tri_group, v * s[:, i] / 4.0, n_groups) for i in range(3)], 1)
+    second = np.empty((n_groups, 3, 3))
+    w = v / 20.0
+    for i in range(3):  # bincount per component: ~10× faster than np.add.at on (nt, 3, 3)
+        for j in range(i, 3):
+            comp = a[:, i] * a[:, j] + b[:, i] * b[:, j] + c[:, i] * c[:, j] + s[:, i] * s[:, j]
+            second[:, i, j] = second[:, j, i] = np.bincount(tri_group, w * comp, n_groups)
     return vol, first, second
 
 
