@@ -141,6 +141,12 @@ class JointSet3D:
     radius: float | None = None
 
 
+_PROVISIONAL = -(2**40)
+"""While cutting, faces of family k carry ``_PROVISIONAL - k`` (far from every real tag); the
+final tags (joint, or bonded by the centroid of the FINAL face) are set once all cuts are
+done (:func:`resolve_tags`), since later cuts split faces made earlier."""
+
+
 @dataclass
 class _Family:
     """Parallel planes n·x = offsets[k], all tagged ``joint``; finite discs when radius < inf."""
@@ -150,7 +156,11 @@ class _Family:
     joint: int
     radius: float
     centre: np.ndarray  # (3,) disc centre of the plane through it (shifted along n per plane)
-    what: str
+    index: int  # position in the list of families (-1: a virtual family without planes)
+
+    @property
+    def provisional(self) -> int:
+        return _PROVISIONAL - self.index
 
 
 def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
@@ -311,9 +321,7 @@ def _families(sets, dv: np.ndarray, tol: float) -> list[_Family]:
         lo, hi = _range_along(dv, n)
         point = np.asarray(js.origin if isinstance(js, JointSet3D) else js.point, np.float64)
         radius = math.inf if js.radius is None else float(js.radius)
-        fams.append(
-            _Family(n, _offsets(js, n, lo, hi, tol), int(js.joint), radius, point, f"sets[{k}]")
-        )
+        fams.append(_Family(n, _offsets(js, n, lo, hi, tol), int(js.joint), radius, point, k))
     return fams
 
 
@@ -329,17 +337,15 @@ def face_tag_on_family(fam: _Family, centroid: np.ndarray) -> int:
 
 def split_by_family(pieces: list, fam: _Family, tol: float) -> list:
     """Cut every piece by the planes of one family (slab by slab, only the planes that cross
-    the piece's extent along the normal); order: pieces in turn, each from low to high."""
+    the piece's extent along the normal); order: pieces in turn, each from low to high. New
+    faces carry the family's provisional tag (:func:`resolve_tags` sets the final one)."""
     out = []
     for piece in pieces:
         lo, hi = _range_along(piece[0], fam.normal)
         i0, i1 = np.searchsorted(fam.offsets, [lo + tol, hi - tol])
         rest = piece
         for t in fam.offsets[i0:i1]:
-            below, above = clip_convex_polyhedron(*rest, fam.normal, float(t), fam.joint, tol)
-            if below is not None and above is not None and not math.isinf(fam.radius):
-                for v, f, tg in (below, above):  # the new face is the last one of each half
-                    tg[-1] = face_tag_on_family(fam, v[f[-1]].mean(axis=0))
+            below, above = clip_convex_polyhedron(*rest, fam.normal, float(t), fam.provisional, tol)
             if below is not None:
                 out.append(below)
             rest = above
@@ -413,7 +419,33 @@ def cut_domain3d(
         pieces = [(dv, faces, tags)]
     for fam in rest:
         pieces = split_by_family(pieces, fam, tol)
-    return _sorted_geometries(pieces, name_prefix, _ORDER_RTOL * size)
+    return _sorted_geometries(resolve_tags(pieces, fams), name_prefix, _ORDER_RTOL * size)
+
+
+def resolve_tags(pieces: list, fams: list[_Family]) -> list:
+    """Replace provisional face tags by the final ones: the family's joint, or for a finite
+    joint :func:`face_tag_on_family` of the face's centroid (vectorised over persistent ones)."""
+    if not pieces or not fams:
+        return pieces
+    lens = np.fromiter((len(p[2]) for p in pieces), np.int64, len(pieces))
+    ends = np.cumsum(lens)
+    tags = np.concatenate([p[2] for p in pieces])
+    fam_of = _PROVISIONAL - tags
+    mask = (fam_of >= 0) & (fam_of < len(fams))
+    if not np.any(mask):
+        return pieces
+    joints = np.array([f.joint for f in fams], np.int64)
+    finite = np.array([not math.isinf(f.radius) for f in fams])
+    idx = np.flatnonzero(mask)
+    tags[idx] = joints[fam_of[idx]]
+    piece_of = np.searchsorted(ends, idx, side="right")
+    on_finite = finite[fam_of[idx]]
+    for i, p in zip(idx[on_finite].tolist(), piece_of[on_finite].tolist(), strict=True):
+        v, faces, _ = pieces[p]
+        local = i - (ends[p] - lens[p])
+        tags[i] = face_tag_on_family(fams[fam_of[i]], v[faces[local]].mean(axis=0))
+    split = np.split(tags, ends[:-1])
+    return [(p[0], p[1], t) for p, t in zip(pieces, split, strict=True)]
 
 
 def _sorted_geometries(pieces: list, prefix: str, q: float) -> list[PolyhedronGeometry]:

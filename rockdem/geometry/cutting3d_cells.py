@@ -22,17 +22,12 @@ import math
 
 import numpy as np
 
-from rockdem.geometry.cutting3d import (
-    _Family,
-    bonded_tag,
-    clip_convex_polyhedron,
-    face_tag_on_family,
-)
+from rockdem.geometry.cutting3d import _PROVISIONAL, _Family, clip_convex_polyhedron
 from rockdem.geometry.polyhedron import BOX_FACES
 
 _INDEPENDENT = 0.05  # |det(n₁, n₂, n₃)| below this: families too close to parallel for cells
 _CHUNK = 100_000  # cells classified per numpy pass (memory ~ 8 × 3 × nf doubles per cell)
-_SENTINEL = -(2**40)  # temporary tags: _SENTINEL - s for family s, _SENTINEL - 9 virtual
+_VIRTUAL = _PROVISIONAL + 1  # tag of a virtual side of a boundary cell while it is clipped
 
 
 def pick_cell_families(fams: list[_Family]) -> tuple[list[_Family], list[_Family]]:
@@ -51,7 +46,7 @@ def pick_cell_families(fams: list[_Family]) -> tuple[list[_Family], list[_Family
         normals = [f.normal for f in chosen]
         n = np.cross(normals[0], normals[1]) if len(normals) == 2 else _perpendicular(normals[0])
         n /= np.linalg.norm(n)
-        chosen.append(_Family(n, np.zeros(0), -1, math.inf, np.zeros(3), "virtual"))
+        chosen.append(_Family(n, np.zeros(0), -1, math.inf, np.zeros(3), -1))
     return chosen, rest
 
 
@@ -108,21 +103,6 @@ def _cell_corners(ext, inv, i1, i2, i3):
     return t @ inv.T
 
 
-def _face_tags(fams, corners, loops, virtual):
-    """Tags (C, 6) of the parallelepiped faces of interior cells: the family's joint, bonded
-    outside a finite disc (by the face centroid)."""
-    tags = np.empty((len(corners), 6), np.int64)
-    for j, loop in enumerate(loops):
-        fam = fams[j // 2]
-        tags[:, j] = fam.joint
-        if not math.isinf(fam.radius):
-            r = corners[:, loop, :].mean(axis=1) - fam.centre
-            r -= (r @ fam.normal)[:, None] * fam.normal
-            outside = np.einsum("ij,ij->i", r, r) > fam.radius**2
-            tags[outside, j] = bonded_tag(fam.joint)
-    return tags
-
-
 def cut_by_cells(domain, fams: list[_Family], tol: float, size: float) -> list:
     """Cut a convex domain by three families (:func:`pick_cell_families`) at once.
 
@@ -135,54 +115,49 @@ def cut_by_cells(domain, fams: list[_Family], tol: float, size: float) -> list:
     Returns
     -------
     list of (vertices (k, 3), faces list[list[int]], tags (nf,) int64), cells in lexicographic
-    (i₁, i₂, i₃) order.
+    (i₁, i₂, i₃) order; family faces carry the families' provisional tags
+    (:func:`rockdem.geometry.cutting3d.resolve_tags` sets the final ones).
     """
     dv, dfaces, dtags = domain
     normals = np.array([f.normal for f in fams])
     inv = np.linalg.inv(normals)
     loops = BOX_FACES if np.linalg.det(inv) > 0.0 else BOX_FACES[:, ::-1]
     face_list = loops.tolist()
+    provisional = np.repeat([f.provisional for f in fams], 2)  # faces -1, +1 of each family
     ext = _extended_offsets(fams, dv, size)
     a_dom, d_dom = _domain_planes(dv, dfaces)
     n_slabs = [len(e) - 1 for e in ext]
     grid = np.stack(np.meshgrid(*[np.arange(n) for n in n_slabs], indexing="ij"), -1).reshape(-1, 3)
     pieces = []
     for start in range(0, len(grid), _CHUNK):
-        i1, i2, i3 = grid[start : start + _CHUNK].T
-        corners = _cell_corners(ext, inv, i1, i2, i3)
+        cell = grid[start : start + _CHUNK]
+        corners = _cell_corners(ext, inv, *cell.T)
         s = corners @ a_dom.T - d_dom  # (C, 8, nfd): > 0 outside a domain plane
         empty = np.any(np.all(s >= -tol, axis=1), axis=1)
-        lows = np.stack([i1 == 0, i2 == 0, i3 == 0], axis=1)
-        highs = np.stack([i1 == n_slabs[0] - 1, i2 == n_slabs[1] - 1, i3 == n_slabs[2] - 1], 1)
-        virtual = np.stack(
-            [lows[:, 0], highs[:, 0], lows[:, 1], highs[:, 1], lows[:, 2], highs[:, 2]], 1
-        )
+        # faces -1, +1 of families 1, 2, 3 on a virtual plane
+        virtual = np.empty((len(cell), 6), bool)
+        virtual[:, 0::2] = cell == 0
+        virtual[:, 1::2] = cell == np.array(n_slabs) - 1
         interior = np.all(s <= tol, axis=(1, 2)) & ~np.any(virtual, axis=1)
-        tags = _face_tags(fams, corners, loops, virtual)
-        # boundary cells: family s faces carry _SENTINEL - s until clipped, virtual sides
-        # _SENTINEL - 9 (clipped away by the domain planes, which lie inside them)
-        pending = np.where(virtual, _SENTINEL - 9, _SENTINEL - np.array([0, 0, 1, 1, 2, 2]))
+        # virtual sides occur in boundary cells only, clipped away by the domain planes
+        tags = np.where(virtual, _VIRTUAL, provisional[None, :])
         crossing = np.any(s > tol, axis=1) & np.any(s < -tol, axis=1)  # (C, nfd)
         n_cross = crossing.sum(axis=1)
         n_real = 6 - virtual.sum(axis=1)
-        cell = np.stack([i1, i2, i3], axis=1)
         for c in np.flatnonzero(~empty).tolist():
             if interior[c]:
                 pieces.append((corners[c], face_list, tags[c]))
                 continue
             if n_cross[c] <= n_real[c]:  # fewer clips: the cell by the domain planes
                 piece = _clip_to_domain(
-                    (corners[c], face_list, pending[c].copy()),
-                    a_dom,
-                    d_dom,
-                    dtags,
-                    crossing[c],
-                    tol,
+                    (corners[c], face_list, tags[c]), a_dom, d_dom, dtags, crossing[c], tol
                 )
             else:  # the domain by the cell's real planes
                 piece = _clip_by_cell((dv, dfaces, dtags), fams, ext, cell[c], tol)
             if piece is not None:
-                pieces.append(_final_tags(piece, fams))
+                if np.any(piece[2] == _VIRTUAL):
+                    raise RuntimeError("cut_by_cells: a virtual face survived the domain clip")
+                pieces.append(piece)
     return pieces
 
 
@@ -196,32 +171,15 @@ def _clip_to_domain(piece, a_dom, d_dom, dtags, crossing, tol):
 
 def _clip_by_cell(piece, fams, ext, cell, tol):
     """The domain clipped by the real planes of one cell: above its low plane and below its
-    high plane in each family (virtual sides skipped); new faces get the family's sentinel."""
+    high plane in each family (virtual sides skipped); new faces get provisional tags."""
     for s, fam in enumerate(fams):
         i = int(cell[s])
         if i > 0:
-            _, piece = clip_convex_polyhedron(
-                *piece, fam.normal, float(ext[s][i]), _SENTINEL - s, tol
-            )
+            _, piece = clip_convex_polyhedron(*piece, fam.normal, ext[s][i], fam.provisional, tol)
         if piece is not None and i < len(ext[s]) - 2:
             piece, _ = clip_convex_polyhedron(
-                *piece, fam.normal, float(ext[s][i + 1]), _SENTINEL - s, tol
+                *piece, fam.normal, ext[s][i + 1], fam.provisional, tol
             )
         if piece is None:
             return None
     return piece
-
-
-def _final_tags(piece, fams):
-    """Replace the sentinel tags of a clipped boundary cell by the family tags (a finite
-    joint's tag from the clipped face's centroid)."""
-    v, faces, tags = piece
-    tags = tags.copy()  # a domain piece returned uncut shares the domain's tag array
-    for k, f in enumerate(faces):
-        if tags[k] == _SENTINEL - 9:
-            raise RuntimeError("cut_by_cells: a virtual face survived clipping by the domain")
-        if _SENTINEL - 2 <= tags[k] <= _SENTINEL:
-            fam = fams[_SENTINEL - tags[k]]
-            finite = not math.isinf(fam.radius)
-            tags[k] = face_tag_on_family(fam, v[f].mean(axis=0)) if finite else fam.joint
-    return v, faces, tags

@@ -292,3 +292,87 @@ def test_bad_input_named():
         cut_domain3d(CUBE10, [(0, 0, 1.0)])
     with pytest.raises(SceneError, match=r"sets\[0\].radius"):
         cut_domain3d(CUBE10, [JointPlane3D((0, 0, 1.0), 0, 0, 0, radius=-1.0)])
+
+
+def _check_tags(geoms, sets, domain, tol):
+    """Every face's tag agrees with where it lies: a domain face (-1), a plane of its set
+    (joint), inside that plane's disc (joint) or outside it (bonded)."""
+    dv, dfaces = domain
+    dplanes = [_face_planes(np.asarray(dv, float), f) for f in dfaces]
+    dplanes = [(n, float(n @ p[0])) for n, p in dplanes]
+    counts = {}
+    for g in geoms:
+        v, f, t = g.pieces[0]
+        for face, tag in zip(f, t, strict=True):
+            _, p = _face_planes(v, face)
+            tag = int(tag)
+            counts[tag] = counts.get(tag, 0) + 1
+            if tag == NO_JOINT:
+                assert any(np.abs(p @ n - d).max() < tol for n, d in dplanes)
+                continue
+            js = sets[bonded_joint(tag) if is_bonded(tag) else tag]
+            n = joint_plane_normal(js.dip, js.dip_direction)
+            point = np.array(js.origin if isinstance(js, JointSet3D) else js.point, float)
+            h = p @ n - n @ point
+            if isinstance(js, JointSet3D) and js.spacing_scatter == 0:
+                h = h - js.spacing * np.round(h / js.spacing)
+            assert np.abs(h).max() < tol or isinstance(js, JointSet3D) and js.spacing_scatter
+            if js.radius is not None:
+                r = p.mean(axis=0) - point
+                r -= (r @ n) * n
+                assert (r @ r <= js.radius**2) == (not is_bonded(tag))
+            else:
+                assert not is_bonded(tag)
+    return counts
+
+
+def test_finite_set_on_hull_domain_tags_resolved_after_clipping():
+    rng = np.random.default_rng(5)
+    domain = polyhedron_from_points(rng.uniform(-5, 5, size=(25, 3)))
+    sets = [
+        JointSet3D(30.0, 40.0, 1.3, (0.2, 0.1, 0.0), 0, radius=3.0),
+        JointSet3D(75.0, 160.0, 1.1, (0.0, 0.0, 0.0), 1),
+        JointSet3D(70.0, 280.0, 1.7, (0.0, 0.0, 0.0), 2, radius=2.5),
+        JointPlane3D((0.5, 0.5, 0.5), 10.0, 200.0, 3, radius=2.0),  # piece by piece
+    ]
+    geoms = cut_domain3d(domain, sets)
+    _check_all_valid(geoms)
+    vol = polyhedron_mass_properties(*domain)[0]
+    assert sum(_volume(g.pieces[0]) for g in geoms) == pytest.approx(vol, rel=1e-12)
+    counts = _check_tags(geoms, sets, domain, 1e-9 * 17.3)
+    for j in (0, 2, 3):  # finite joints: both kinds of face occur
+        assert counts.get(j, 0) > 0 and counts.get(bonded_tag(j), 0) > 0
+    assert counts.get(bonded_tag(1), 0) == 0
+
+
+def test_tags_of_oblique_and_orthogonal_cuts():
+    _check_tags(cut_domain3d(CUBE10, _oblique_sets()), _oblique_sets(), CUBE10, 1e-9 * 17.3)
+    _check_tags(cut_domain3d(CUBE10, ORTHO), ORTHO, CUBE10, 1e-12)
+
+
+def test_cut_invariant_under_rotation_about_the_vertical():
+    """Rotating domain, set origins and dip directions by φ about z gives the same blocks."""
+    phi = 27.0
+    c, s = math.cos(math.radians(phi)), math.sin(math.radians(phi))
+    rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # clockwise seen from above
+    sets = _oblique_sets()[:3]
+    turned = [
+        JointSet3D(js.dip, js.dip_direction + phi, js.spacing, tuple(rot @ js.origin), js.joint)
+        for js in sets
+    ]
+    np.testing.assert_allclose(
+        joint_plane_normal(35.0, 120.0 + phi), rot @ joint_plane_normal(35.0, 120.0), atol=1e-15
+    )
+    a = cut_domain3d(CUBE10, sets)
+    b = cut_domain3d((CUBE10[0] @ rot.T, CUBE10[1]), turned)
+    assert len(a) == len(b)
+
+    def key(geoms, r):
+        out = []
+        for g in geoms:
+            v, f, t = g.pieces[0]
+            vol, cen, _ = polyhedron_mass_properties(v, f)
+            out.append((round(vol, 9), *np.round(r.T @ cen, 9), tuple(sorted(t.tolist()))))
+        return sorted(out)
+
+    assert key(a, np.eye(3)) == key(b, rot)
