@@ -15,6 +15,7 @@ from rockdem.geometry.polyhedron import (
     PolyhedronGeometry,
     box_polyhedron,
     polyhedron_from_points,
+    polyhedron_mass_properties,
 )
 
 
@@ -138,3 +139,44 @@ def test_inward_faces_refused_with_block_name():
     v, faces = box_polyhedron([0, 0, 0], [1, 1, 1])
     with pytest.raises(SceneError, match="block 'bad'.*volume"):
         _assemble([_geom("bad", v, [f[::-1] for f in faces])])
+
+
+def test_assembled_cut_blocks_euler_formula_tags_and_planes():
+    from rockdem.geometry.cutting3d import JointSet3D, cut_domain3d
+
+    sets = [JointSet3D(35.0, 120.0, 1.5, (1, 2, 3), 0), JointSet3D(80.0, 10.0, 2.0, (0, 0, 0), 1)]
+    geoms = cut_domain3d(box_polyhedron([0, 0, 0], [6, 5, 4]), sets)
+    blocks = _assemble(geoms, 2000.0)
+    assert blocks.volume.sum() == pytest.approx(120.0, rel=1e-12)
+    nv = np.diff(blocks.vertex_offsets)
+    nf = np.diff(blocks.face_offsets)
+    ne = np.diff(blocks.edge_offsets)
+    np.testing.assert_array_equal(nv - ne + nf, 2)  # Euler: V − E + F = 2 per convex piece
+    np.testing.assert_array_equal(
+        blocks.face_joint, np.concatenate([g.pieces[0][2] for g in geoms])
+    )
+    # every face's vertices on its plane (body frame), every vertex inside every face plane
+    fvo, fv = blocks.face_vertex_offsets, blocks.face_vertices
+    for p in range(blocks.n_pieces):
+        verts = blocks.vertices[blocks.vertex_offsets[p] : blocks.vertex_offsets[p + 1]]
+        for f in range(blocks.face_offsets[p], blocks.face_offsets[p + 1]):
+            on = blocks.vertices[fv[fvo[f] : fvo[f + 1]]] @ blocks.face_normal[f] - blocks.face_d[f]
+            assert np.abs(on).max() < 1e-12
+            assert np.all(verts @ blocks.face_normal[f] - blocks.face_d[f] < 1e-12)
+    # edges: both faces of an edge belong to the edge's piece
+    piece_of_face = np.repeat(np.arange(blocks.n_pieces), nf)
+    piece_of_edge = np.repeat(np.arange(blocks.n_pieces), ne)
+    np.testing.assert_array_equal(piece_of_face[blocks.edge_faces[:, 0]], piece_of_edge)
+    np.testing.assert_array_equal(piece_of_face[blocks.edge_faces[:, 1]], piece_of_edge)
+    # the body frame is principal: the body inertia tensor is diagonal
+    b = int(np.argmax(blocks.volume))
+    v = blocks.vertices[blocks.vertex_offsets[b] : blocks.vertex_offsets[b + 1]]
+    faces = [
+        list(fv[fvo[f] : fvo[f + 1]] - blocks.vertex_offsets[b])
+        for f in range(blocks.face_offsets[b], blocks.face_offsets[b + 1])
+    ]
+    vol, cen, tensor = polyhedron_mass_properties(v, faces)
+    np.testing.assert_allclose(cen, 0.0, atol=1e-13)
+    np.testing.assert_allclose(
+        2000.0 * tensor, np.diag(blocks.inertia[b]), atol=1e-11 * blocks.inertia[b].max()
+    )

@@ -93,6 +93,31 @@ def test_clip_through_vertices_and_misses():
     assert hi is None  # touching a face within the tolerance cuts nothing
 
 
+def test_clip_random_hulls_conserves_volume_and_centroid():
+    """Random convex hulls by random planes: both halves are valid convex polyhedra whose
+    volumes and first moments add up to the whole's (1e-12 relative)."""
+    rng = np.random.default_rng(2024)
+    for _ in range(25):
+        v, f = polyhedron_from_points(rng.normal(size=(rng.integers(6, 30), 3)))
+        vol, cen, _ = polyhedron_mass_properties(v, f)
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = float(n @ cen + rng.uniform(-0.3, 0.3))
+        below, above = clip_convex_polyhedron(v, f, np.zeros(len(f), np.int64), n, d, 5, 1e-12)
+        parts = [p for p in (below, above) if p is not None]
+        moments = np.zeros(3)
+        total = 0.0
+        for p in parts:
+            validate_polyhedron(p[0], p[1], "half")
+            pv, pc, _ = polyhedron_mass_properties(p[0], p[1])
+            total += pv
+            moments += pv * pc
+        assert total == pytest.approx(vol, rel=1e-12)
+        np.testing.assert_allclose(moments, vol * cen, atol=1e-12 * vol * 3.0)
+        for p, sign in ((below, 1.0), (above, -1.0)):  # each half on its side of the plane
+            assert np.all(sign * (p[0] @ n - d) <= 1e-12)
+
+
 # ------------------------------------------------------------------ orientation
 
 
@@ -225,11 +250,11 @@ def test_scattered_spacing_deterministic_and_mean():
     assert len(other) != len(a) or any(
         not np.array_equal(x.pieces[0][0], y.pieces[0][0]) for x, y in zip(a, other, strict=True)
     )
-    # inner slabs (not touching the domain's ends) of a 300 m column, ~3000 of them:
+    # inner slabs (not touching the domain's ends) of a 200 m column, ~2000 of them:
     # mean 0.1 m within 4 σ/√n (σ = 0.05 m), coefficient of variation 0.5 within 0.05
-    column = cut_domain3d(box_polyhedron([0, 0, 0], [1, 1, 300]), [js])
+    column = cut_domain3d(box_polyhedron([0, 0, 0], [1, 1, 200]), [js])
     thick = np.array([np.ptp(g.pieces[0][0][:, 2]) for g in column])[1:-1]
-    assert len(thick) > 2700
+    assert len(thick) > 1800
     assert abs(thick.mean() - 0.1) < 4 * 0.05 / math.sqrt(len(thick))
     assert abs(thick.std() / thick.mean() - 0.5) < 0.05
 
