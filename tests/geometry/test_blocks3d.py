@@ -110,7 +110,7 @@ def test_rotated_translated_box_same_moments_consistent_quaternion():
         assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-15) and q[0] >= 0.0
         body = blocks.vertices[blocks.vertex_offsets[k] : blocks.vertex_offsets[k + 1]]
         back = body @ _rotation(q).T + blocks.centroid[k]
-        np.testing.assert_allclose(back, w, rtol=0, atol=1e-12 * np.abs(w).max())
+        np.testing.assert_allclose(back, w, rtol=0, atol=1e-12)
     # the body frame is principal: the box's edges are along the body axes
     body = blocks.vertices[8:16]
     np.testing.assert_allclose(np.sort(np.abs(body).max(axis=0)), [a / 2, b / 2, c / 2], rtol=1e-12)
