@@ -285,9 +285,9 @@ def _check_set(js, k: int) -> None:
         raise SceneError(f"sets[{k}]: the point/origin must be 3 finite coordinates, got {point}")
 
 
-def _offsets(js, normal, lo: float, hi: float, tol: float) -> np.ndarray:
-    """Plane offsets t (n·x = t) of a set strictly inside (lo + tol, hi − tol), sorted."""
-    point = np.asarray(js.origin if isinstance(js, JointSet3D) else js.point, np.float64)
+def _offsets(js, normal, point, lo: float, hi: float, tol: float) -> np.ndarray:
+    """Plane offsets t (n·x = t) of a set through ``point`` (3,) strictly inside
+    (lo + tol, hi − tol), sorted."""
     o = float(normal @ point)
     if isinstance(js, JointPlane3D):
         t = np.array([o])
@@ -314,14 +314,17 @@ def _offsets(js, normal, lo: float, hi: float, tol: float) -> np.ndarray:
     return t[keep]
 
 
-def _families(sets, dv: np.ndarray, tol: float) -> list[_Family]:
+def _families(sets, dv: np.ndarray, tol: float, shift: np.ndarray) -> list[_Family]:
+    """The families of planes, in coordinates x − shift (``dv`` is already shifted)."""
     fams = []
     for k, js in enumerate(sets):
         n = joint_plane_normal(js.dip, js.dip_direction)
         lo, hi = _range_along(dv, n)
         point = np.asarray(js.origin if isinstance(js, JointSet3D) else js.point, np.float64)
+        point = point - shift
         radius = math.inf if js.radius is None else float(js.radius)
-        fams.append(_Family(n, _offsets(js, n, lo, hi, tol), int(js.joint), radius, point, k))
+        offsets = _offsets(js, n, point, lo, hi, tol)
+        fams.append(_Family(n, offsets, int(js.joint), radius, point, k))
     return fams
 
 
@@ -411,15 +414,22 @@ def cut_domain3d(
             f"{[round(c) for c in counts]}), more than max_blocks = {max_blocks}: increase "
             "the spacings or max_blocks"
         )
-    fams = _families(sets, dv, tol)
+    # Cut in coordinates centred on the domain (far from the origin, e.g. UTM, the clip's
+    # arithmetic would otherwise lose the digits the block sizes need). The shift is a multiple
+    # of a power of two >= the domain size, so x - shift is exact for the domain's vertices.
+    grid = 2.0 ** math.ceil(math.log2(size))
+    shift = np.round(dv.mean(axis=0) / grid) * grid
+    local = dv - shift
+    fams = _families(sets, local, tol, shift)
     first, rest = pick_cell_families(fams)
     if first:
-        pieces = cut_by_cells((dv, faces, tags), first, tol, size)
+        pieces = cut_by_cells((local, faces, tags), first, tol, size)
     else:
-        pieces = [(dv, faces, tags)]
+        pieces = [(local, faces, tags)]
     for fam in rest:
         pieces = split_by_family(pieces, fam, tol)
-    return _sorted_geometries(resolve_tags(pieces, fams), name_prefix, _ORDER_RTOL * size)
+    pieces = [(v + shift, f, t) for v, f, t in resolve_tags(pieces, fams)]
+    return _sorted_geometries(pieces, name_prefix, _ORDER_RTOL * size)
 
 
 def resolve_tags(pieces: list, fams: list[_Family]) -> list:

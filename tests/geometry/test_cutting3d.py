@@ -206,7 +206,7 @@ def test_cells_and_piece_by_piece_cutting_agree():
     geoms = cut_domain3d(CUBE10, sets)
     dv = CUBE10[0].astype(float)
     pieces = [(dv, CUBE10[1], np.full(6, NO_JOINT))]
-    for fam in _families(sets, dv, 1e-10 * math.sqrt(300.0)):
+    for fam in _families(sets, dv, 1e-10 * math.sqrt(300.0), np.zeros(3)):
         pieces = split_by_family(pieces, fam, 1e-10 * math.sqrt(300.0))
     assert len(pieces) == len(geoms)
     key = lambda ps: sorted((round(_volume(p), 9), tuple(np.round(p[0].mean(0), 9))) for p in ps)  # noqa: E731
@@ -401,3 +401,22 @@ def test_cut_invariant_under_rotation_about_the_vertical():
         return sorted(out)
 
     assert key(a, np.eye(3)) == key(b, rot)
+
+
+def test_far_from_origin_same_blocks_as_near():
+    """A domain at UTM-like coordinates gives the blocks of the same domain near the origin,
+    translated (cut in domain-centred coordinates)."""
+    shift = np.array([512_345.0, 5_123_456.0, 1_234.0])
+    sets = _oblique_sets()[:3]
+    moved = [
+        JointSet3D(js.dip, js.dip_direction, js.spacing, tuple(shift + js.origin), js.joint)
+        for js in sets
+    ]
+    a = cut_domain3d(CUBE10, sets)
+    b = cut_domain3d((CUBE10[0] + shift, CUBE10[1]), moved)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.pieces[0][1] == y.pieces[0][1]
+        np.testing.assert_array_equal(x.pieces[0][2], y.pieces[0][2])
+        # within the float spacing of the far coordinates (ulp(5e6 m) = 9e-10 m)
+        np.testing.assert_allclose(y.pieces[0][0] - shift, x.pieces[0][0], rtol=0, atol=2e-9)
