@@ -370,10 +370,13 @@ def cut_domain3d(
     """Cut a convex domain into convex blocks by joint sets and joint planes.
 
     The block count is estimated first (:func:`estimate_block_count` of each family's plane
-    count, range / spacing) and the cut refused when it exceeds ``max_blocks``. The first three
-    persistent or finite families with well-separated normals are cut at once by enumerating the
-    cells of their slab indices (:mod:`rockdem.geometry.cutting3d_cells`); any further family is
-    applied piece by piece (:func:`split_by_family`).
+    count: exact for regular sets and planes, range / spacing for scattered sets) and the cut
+    refused with a SceneError giving the estimate when it exceeds ``max_blocks``, before any
+    cutting. The first three families with well-separated normals are cut at once by
+    enumerating the cells of their slab indices (:mod:`rockdem.geometry.cutting3d_cells`); any
+    further family is applied piece by piece (:func:`split_by_family`). Finite joints' tags are
+    resolved at the end from the final faces (:func:`resolve_tags`). The arithmetic runs in
+    coordinates centred on the domain.
 
     Parameters
     ----------
@@ -390,6 +393,7 @@ def cut_domain3d(
     list of PolyhedronGeometry (one convex piece each), sorted by the mean of their vertices
     (z, then y, then x, rounded to 1e-9 × domain size), so names are stable across runs.
     """
+    # lazy: cutting3d_cells builds on this module's clip and family types
     from rockdem.geometry.cutting3d_cells import cut_by_cells, pick_cell_families
 
     dv = np.asarray(domain[0], np.float64)
