@@ -342,10 +342,19 @@ def split_by_family(pieces: list, fam: _Family, tol: float) -> list:
     """Cut every piece by the planes of one family (slab by slab, only the planes that cross
     the piece's extent along the normal); order: pieces in turn, each from low to high. New
     faces carry the family's provisional tag (:func:`resolve_tags` sets the final one)."""
+    if not pieces or len(fam.offsets) == 0:
+        return list(pieces)
+    # extent of every piece along the normal at once; most pieces meet no plane of the family
+    counts = np.fromiter((len(p[0]) for p in pieces), np.int64, len(pieces))
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    h = np.concatenate([p[0] for p in pieces]) @ fam.normal
+    first = np.searchsorted(fam.offsets, np.minimum.reduceat(h, starts) + tol)
+    stop = np.searchsorted(fam.offsets, np.maximum.reduceat(h, starts) - tol)
     out = []
-    for piece in pieces:
-        lo, hi = _range_along(piece[0], fam.normal)
-        i0, i1 = np.searchsorted(fam.offsets, [lo + tol, hi - tol])
+    for piece, i0, i1 in zip(pieces, first.tolist(), stop.tolist(), strict=True):
+        if i0 >= i1:
+            out.append(piece)
+            continue
         rest = piece
         for t in fam.offsets[i0:i1]:
             below, above = clip_convex_polyhedron(*rest, fam.normal, float(t), fam.provisional, tol)
