@@ -1,4 +1,4 @@
-"""Limit-equilibrium references (rockdem.analysis) against the published numbers: V2, V3, V4.
+"""Limit-equilibrium references (rockdem.analysis) against the published numbers: V2–V5.
 
     python validation/limit_equilibrium.py [--quick]
 
@@ -14,6 +14,9 @@ Tolerances
 * V3 Newmark: ± 0.1 % on displacements and stop times (VALIDATION.md allows ± 2 % for the
   DEM runs; the LE utility must be much tighter than the solvers it checks). The sampled-record
   rows run the general integrator on the sinusoid sampled every 1 ms.
+* V5 Hoek & Bray wedge (3D, vector method): FS to the published four decimals (± 0.0005;
+  VALIDATION.md allows ± 1 %), the wedge's vertices to their printed four decimals and its
+  volume to ± 0.01 % (the published 6698.165 m³ comes from the rounded vertices).
 * V4 toppling: T1–T3 modes exact; Goodman–Bray mode pattern exact at limit equilibrium;
   φ_crit within ± 0.02° of the published 38.15°. The published equations evaluated exactly
   with the published inputs (a1 = 5.0, a2 = 5.2, b = 1.0 m, the 16 heights) give
@@ -53,6 +56,8 @@ from rockdem.analysis import (  # noqa: E402
     plane_geometry,
     step_constants,
     stepped_heights,
+    wedge_factor_of_safety,
+    wedge_geometry,
 )
 
 G = 9.81
@@ -207,10 +212,44 @@ def v4_rows(quick: bool = False) -> list[Check]:
     return rows
 
 
+def v5_rows(quick: bool = False) -> list[Check]:
+    g = wedge_geometry((45.0, 105.0), (70.0, 235.0), (65.0, 185.0), (12.0, 195.0), 40.0)
+    published = np.array(
+        [[-25.0311, 61.1307, 40.0], [-27.3546, 16.7962, 30.7697], [3.9803, 14.6559, 32.0541]]
+    )
+    worst = float(np.abs(g.vertices[1:] - published).max())
+    rows = [
+        Check("vertices A, B, C (largest error)", 0.0, worst, 5e-5, "max", "m"),
+        Check("volume", 6698.165, g.volume, 1e-4, "rel", "m³"),
+    ]
+    for case, kw, expected in (
+        ("FS dry, φ1 = φ2 = 35°", dict(friction1=35.0, friction2=35.0), 1.7407),
+        (
+            "FS c1 24 kPa φ1 20°, c2 48 kPa φ2 30°",
+            dict(friction1=20.0, friction2=30.0, cohesion1=24e3, cohesion2=48e3),
+            1.8452,
+        ),
+        ("FS φ 35° with water", dict(friction1=35.0, friction2=35.0, water=True), 0.8025),
+    ):
+        r = wedge_factor_of_safety(g, 25e3, **kw)
+        rows.append(
+            Check(
+                case,
+                expected,
+                r.fs,
+                FS_TOL,
+                "abs",
+                extra={"N1 MN": r.normal1 / 1e6, "N2 MN": r.normal2 / 1e6, "mode": r.mode},
+            )
+        )
+    return rows
+
+
 SECTIONS = (
     ("V2 Hoek & Bray plane failure (LE utility)", v2_rows),
     ("V3 Newmark sliding block (LE utility)", v3_rows),
     ("V4 toppling: single-block chart and Goodman-Bray (LE utility)", v4_rows),
+    ("V5 Hoek & Bray wedge (LE utility, 3D)", v5_rows),
 )
 
 LEGEND = (
@@ -236,7 +275,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     tables = collect(args.quick, echo=True)
     rows = [c for v in tables.values() for c in v]
-    return print_verdict(rows, "limit equilibrium (V2, V3, V4)")
+    return print_verdict(rows, "limit equilibrium (V2, V3, V4, V5)")
 
 
 if __name__ == "__main__":

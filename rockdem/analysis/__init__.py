@@ -8,6 +8,8 @@ These closed-form and semi-analytical solutions are what the block solvers are v
 * :mod:`~rockdem.analysis.toppling` — Goodman & Bray multi-block toppling (force table,
   critical friction angle, mode pattern), the single-block slide/topple chart, and (from
   :mod:`~rockdem.analysis.stepped_base`) the stepped-base geometry and its block polygons;
+* :mod:`~rockdem.analysis.wedge` — Hoek & Bray wedge failure in 3D by the vector method (dry,
+  cohesion, their water pressures; lift-off onto one plane) and the sliding acceleration;
 * :mod:`~rockdem.analysis.newmark` — Newmark sliding block (pulse, sinusoid, arbitrary record)
   and a CSV reader for acceleration records.
 
@@ -53,6 +55,13 @@ from rockdem.analysis.toppling import (
     stepped_heights,
     toe_force,
 )
+from rockdem.analysis.wedge import (
+    WedgeGeometry,
+    WedgeResult,
+    wedge_factor_of_safety,
+    wedge_geometry,
+    wedge_sliding_acceleration,
+)
 
 __all__ = [
     "G",
@@ -68,6 +77,8 @@ __all__ = [
     "ToppleGeometry",
     "ToppleResult",
     "ToppleRow",
+    "WedgeGeometry",
+    "WedgeResult",
     "block_polygons",
     "bolt_angle_from_plunge",
     "classify_block",
@@ -86,5 +97,8 @@ __all__ = [
     "step_constants",
     "stepped_heights",
     "toe_force",
+    "wedge_factor_of_safety",
+    "wedge_geometry",
+    "wedge_sliding_acceleration",
     "water_forces",
 ]
