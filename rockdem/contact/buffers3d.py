@@ -169,7 +169,7 @@ class ContactBuffer3D:
 
 @dataclass
 class PairBuffer3D:
-    """Candidate pairs (P, 2), their codes (P,) and the per-pair state (pf (P, 8), pi (P, 4))
+    """Candidate pairs (P, 2), their codes (P,) and the per-pair state (pf (P, 12), pi (P, 4))
     of :mod:`rockdem.contact.narrowphase3d`."""
 
     pairs: np.ndarray
@@ -182,7 +182,7 @@ class PairBuffer3D:
         return cls(
             pairs=np.zeros((capacity, 2), np.int64),
             codes=np.zeros(capacity, np.int64),
-            pf=np.zeros((capacity, 8)),
+            pf=np.zeros((capacity, 12)),
             pi=np.zeros((capacity, 4), np.int64),
         )
 

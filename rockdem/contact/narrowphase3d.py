@@ -13,12 +13,14 @@ Per pair (A = lower piece index, B = higher; pair code A · n_pieces + B):
 Joint of a pair (the 2D rule on faces): the joint that made B's contacted face, else A's
 contacted face (when the support feature is a face); else a joint-tagged face of B, then of A,
 lying along the plane (its normal within asin 0.1 ≈ 5.7° of ±n, 2D's "edge along the contact");
-else the material-pair table ``pair_joint`` (which holds the default; −1: no law).
+a bonded face (intact rock, tag −3 − joint) counts as its joint's face (the bond itself is the
+solver's business); else the material-pair table ``pair_joint`` (holding the default; −1: none).
 
 Per-pair state (``pstate``, rows aligned with the pair list, carried across pair rebuilds by
-pair code with :func:`carry_pair_state`): ``pf`` (P, 8) float64 — relative pose of B in A's
-frame at the last full search (t_rel (3) m, q_rel (4)) and G₀ (m); ``pi`` (P, 4) int64 — valid
-flag, axis kind, axis indices i, j.
+pair code with :func:`carry_pair_state`): ``pf`` (P, 12) float64 — relative pose of B in A's
+frame at the last full search (t_rel (3) m, q_rel (4)), G₀ (m), then this step's common plane:
+separation s (m) and unit normal n (3) from B to A; ``pi`` (P, 4) int64 — valid flag, axis
+kind, axis indices i, j.
 
 ``stats`` (4,) int64 counters (added to): full searches, last axis kept, pairs found apart
 along their last axis, pairs in contact.
@@ -90,9 +92,10 @@ COS_ALONG = float(np.sqrt(1.0 - 0.1**2))
 #: Default re-search tolerance of the persisted axis, as a fraction of the contact tolerance.
 AXIS_TOL_FRACTION = 0.01
 
-PF_WIDTH = 8
+PF_WIDTH = 12
 PI_WIDTH = 4
 PF_G0 = 7
+PF_S = 8
 PI_VALID, PI_KIND, PI_I, PI_J = 0, 1, 2, 3
 STAT_FULL, STAT_KEPT, STAT_APART, STAT_CONTACT = 0, 1, 2, 3
 
@@ -144,20 +147,33 @@ def _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats):
     return s, nx, ny, nz, True
 
 
+@njit(cache=True, inline="always")
+def _tag_joint(tag):
+    """Joint of a face tag: the tag itself (>= 0), the joint of a bonded face (tag <= -3 is
+    -3 - joint, :func:`rockdem.geometry.cutting3d.bonded_tag`), else -1 (no joint face)."""
+    if tag >= 0:
+        return tag
+    if tag <= -3:
+        return -3 - tag
+    return -1
+
+
 @njit(cache=True)
 def _joint(fa, ma, fb, mb, nx, ny, nz, geo, world, mats):
     """Joint of the pair's patch (module doc). ``fa``, ``fb`` the support faces of A and B,
     ``ma``, ``mb`` their feature vertex counts, ``mats`` (material A, material B, pair_joint)."""
     face_joint = geo[11]
     fnw = world[1]
-    if mb >= 3 and face_joint[fb] >= 0:
-        return face_joint[fb]
-    if ma >= 3 and face_joint[fa] >= 0:
-        return face_joint[fa]
-    for f in (fb, fa):
+    jb = _tag_joint(face_joint[fb])
+    ja = _tag_joint(face_joint[fa])
+    if mb >= 3 and jb >= 0:
+        return jb
+    if ma >= 3 and ja >= 0:
+        return ja
+    for f, j in ((fb, jb), (fa, ja)):
         c = abs(fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz)
-        if face_joint[f] >= 0 and c >= COS_ALONG:
-            return face_joint[f]
+        if j >= 0 and c >= COS_ALONG:
+            return j
     mat_a, mat_b, pair_joint = mats
     return pair_joint[mat_a, mat_b]
 
@@ -268,7 +284,7 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
         support features take the vertices within it of the extreme; axis tolerance (m) of
         the re-search rule.
     pstate : tuple
-        (pf (P, 8) float64, pi (P, 4) int64), the per-pair state (module doc), in/out.
+        (pf (P, 12) float64, pi (P, 4) int64), the per-pair state (module doc), in/out.
     out : tuple
         (cint (C, N_CINT) int64, cgeo (C, N_CGEO3) float64), out.
     scratch : tuple
@@ -290,6 +306,10 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
         pa = pairs[k, 0]
         pb = pairs[k, 1]
         s, nx, ny, nz, searched = _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats)
+        pf[k, PF_S] = s
+        pf[k, PF_S + 1] = nx
+        pf[k, PF_S + 2] = ny
+        pf[k, PF_S + 3] = nz
         if s > tol:
             continue
         stats[3] += 1

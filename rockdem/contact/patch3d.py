@@ -84,16 +84,16 @@ def pack_key(kind, feature_a, feature_b):
 
 @njit(cache=True)
 def support_face(p, sign, nx, ny, nz, geo, fnw):
-    """Face of piece p whose world normal is most aligned with sign · n."""
+    """Face of piece p whose world normal is most aligned with sign · n; of faces tied to
+    1e-9 (the two slopes at a symmetric ridge), the first, so that round-off cannot choose."""
     face_offsets = geo[3]
     best = -2.0
-    fbest = face_offsets[p]
     for f in range(face_offsets[p], face_offsets[p + 1]):
-        c = sign * (fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz)
-        if c > best:
-            best = c
-            fbest = f
-    return fbest
+        best = max(best, sign * (fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz))
+    for f in range(face_offsets[p], face_offsets[p + 1]):
+        if sign * (fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz) >= best - 1e-9:
+            return f
+    return face_offsets[p]
 
 
 @njit(cache=True)
