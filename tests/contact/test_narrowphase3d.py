@@ -323,3 +323,113 @@ def test_joint_from_face_tags_then_material_pair():
         b = blocks_of([base, top], tags=tags)
         cint, _, _ = detect(b, pair_joint=pj)
         assert len(cint) == 4 and np.all(cint[:, CI_JOINT] == joint), (tags, cint[:, CI_JOINT])
+
+
+# --- the common plane: brute force and the persisted-axis rule ------------------------------
+
+
+def brute_sat(blocks, pos, pa=0, pb=1):
+    """Best separation over every face normal of A and B and every edge-pair cross product
+    (no deduplication), both signs, by numpy: the reference of the separating-axis search."""
+    world = []
+    for p in (pa, pb):
+        b = blocks.piece_block[p]
+        rot = Rotation.from_quat(pos[b, [4, 5, 6, 3]])
+        v = blocks.vertices[blocks.vertex_offsets[p] : blocks.vertex_offsets[p + 1]]
+        f = blocks.face_normal[blocks.face_offsets[p] : blocks.face_offsets[p + 1]]
+        e = blocks.edges[blocks.edge_offsets[p] : blocks.edge_offsets[p + 1]]
+        d = blocks.vertices[e[:, 1]] - blocks.vertices[e[:, 0]]
+        world.append((rot.apply(v) + pos[b, :3], rot.apply(f), rot.apply(d)))
+    (va, fa, da), (vb, fb, db) = world
+    da /= np.linalg.norm(da, axis=1)[:, None]
+    db /= np.linalg.norm(db, axis=1)[:, None]
+    cross = np.cross(da[:, None, :], db[None, :, :]).reshape(-1, 3)
+    sn = np.linalg.norm(cross, axis=1)
+    cross = cross[sn >= 1e-6] / sn[sn >= 1e-6, None]
+    axes = np.vstack([fa, fb, cross])
+    ha = va @ axes.T
+    hb = vb @ axes.T
+    s = np.maximum(ha.min(0) - hb.max(0), hb.min(0) - ha.max(0))
+    return s.max()
+
+
+def _random_pair(seed, offset=1.4):
+    rng = np.random.default_rng(seed)
+    p1 = polyhedron_from_points(rng.normal(size=(10, 3)))
+    p2 = polyhedron_from_points(rng.normal(size=(10, 3)) * [1.0, 0.6, 1.2] + [offset, 0, 0])
+    return blocks_of([p1, p2])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_full_search_is_the_brute_force_maximum(seed):
+    """First detection (a full search) of random rotated pairs, overlapping or apart: the
+    separation is the brute-force maximum over all candidate axes to 1e-12 m."""
+    rng = np.random.default_rng(100 + seed)
+    b = _random_pair(seed, offset=rng.uniform(0.5, 3.0))
+    pos = moved(poses(b), *random_rigid(rng))
+    pos[1, 3:] = Rotation.random(random_state=rng).as_quat()[[3, 0, 1, 2]]
+    d = ContactDetector3D(b, 10.0, 0.0)
+    d.detect(pos)
+    assert d.stats[0] == 1
+    np.testing.assert_allclose(d.pairs.pf[0, 8], brute_sat(b, pos), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_persisted_axis_never_misses_by_more_than_the_axis_tolerance(seed):
+    """A random pair tumbling slowly through 400 steps: the separation used is always a true
+    axis value (≤ the brute-force best) and never more than ``axis_tol`` below the best, the
+    full search runs in a minority of steps, and keeping the first axis forever would miss by
+    more than the tolerance (so the check can fail)."""
+    rng = np.random.default_rng(seed)
+    b = _random_pair(seed, offset=1.2)
+    pos = poses(b)
+    axis_tol = 1e-3
+    d = ContactDetector3D(b, 0.5, 1e6, axis_tol=axis_tol)
+    d.detect(pos)
+    n0 = d.pairs.pf[0, 9:12].copy()
+    worst_naive = 0.0
+    spin = Rotation.from_rotvec(rng.normal(size=3) * 5e-5)
+    for _ in range(400):
+        pos[1, :3] += rng.normal(size=3) * 2e-5
+        q = (spin * Rotation.from_quat(pos[1, [4, 5, 6, 3]])).as_quat()
+        pos[1, 3:] = q[[3, 0, 1, 2]]
+        d.detect(pos)
+        used = d.pairs.pf[0, 8]
+        best = brute_sat(b, pos)
+        assert used <= best + 1e-12
+        assert best - used <= axis_tol + 1e-12
+        w = _world_vertices(b, pos)
+        naive = max((w[0] @ n0).min() - (w[1] @ n0).max(), (w[1] @ n0).min() - (w[0] @ n0).max())
+        worst_naive = max(worst_naive, best - naive)
+    full, kept = d.stats[0], d.stats[1]
+    assert full + kept == 401 and kept > full
+    assert worst_naive > axis_tol
+
+
+def _world_vertices(b, pos):
+    out = []
+    for p in range(2):
+        rot = Rotation.from_quat(pos[p, [4, 5, 6, 3]])
+        v = b.vertices[b.vertex_offsets[p] : b.vertex_offsets[p + 1]]
+        out.append(rot.apply(v) + pos[p, :3])
+    return out
+
+
+def test_pair_state_survives_pair_rebuilds():
+    """A detector rebuilding its pair list every step (tiny margin, the state carried by pair
+    code) gives bit for bit the contacts of one that never rebuilds."""
+    rng = np.random.default_rng(3)
+    polys = [box_polyhedron((0, 0, 0), (1, 1, 1))]
+    polys += [box_polyhedron((x, 0.1, 1 - DELTA), (x + 0.45, 0.9, 1.6)) for x in (0.0, 0.5)]
+    b = blocks_of(polys)
+    pos = poses(b)
+    tight = ContactDetector3D(b, TOL, 1e-9)
+    loose = ContactDetector3D(b, TOL, 1.0)
+    for _ in range(20):
+        pos[1:, :3] += rng.normal(size=(2, 3)) * 1e-5
+        n1 = tight.detect(pos)
+        n2 = loose.detect(pos)
+        assert n1 == n2 == 8
+        assert np.array_equal(tight.contacts.cgeo[:n1], loose.contacts.cgeo[:n2])
+        assert np.array_equal(tight.contacts.cint[:n1], loose.contacts.cint[:n2])
+    assert tight.rebuilds == 20 and loose.rebuilds == 1
