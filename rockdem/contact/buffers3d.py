@@ -127,9 +127,9 @@ def patch_scratch(geo: tuple) -> tuple:
     m = int(np.max(np.diff(fvo))) + 2
     p = 4 * m + 8
     return (
-        np.zeros((m, 3)),
+        np.zeros((m, 4)),
         np.zeros((m, 2), np.int64),
-        np.zeros((m, 3)),
+        np.zeros((m, 4)),
         np.zeros((m, 2), np.int64),
         np.zeros((p, 6)),
         np.zeros((p, 4), np.int64),

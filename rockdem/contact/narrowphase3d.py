@@ -109,7 +109,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats):
     """Common-plane axis of pair row k: (s, nx, ny, nz, searched). Updates the pair state
     after a full search (reference pose and axis; G₀ is set by the caller)."""
@@ -158,7 +158,7 @@ def _tag_joint(tag):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _joint(fa, ma, fb, mb, nx, ny, nz, geo, world, mats):
     """Joint of the pair's patch (module doc). ``fa``, ``fb`` the support faces of A and B,
     ``ma``, ``mb`` their feature vertex counts, ``mats`` (material A, material B, pair_joint)."""
@@ -178,7 +178,7 @@ def _joint(fa, ma, fb, mb, nx, ny, nz, geo, world, mats):
     return pair_joint[mat_a, mat_b]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _patch(code, pa, pb, normal, geo, world, tables, tol, out, n, scratch):
     """Sub-contact rows of one pair from row ``n`` on; returns (new row count, smallest gap).
 

@@ -82,7 +82,7 @@ def pack_key(kind, feature_a, feature_b):
     return (kind << (2 * KEY_FEATURE_BITS)) | (feature_a << KEY_FEATURE_BITS) | feature_b
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def support_face(p, sign, nx, ny, nz, geo, fnw):
     """Face of piece p whose world normal is most aligned with sign · n; of faces tied to
     1e-9 (the two slopes at a symmetric ridge), the first, so that round-off cannot choose."""
@@ -96,7 +96,7 @@ def support_face(p, sign, nx, ny, nz, geo, fnw):
     return face_offsets[p]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _find_edge(p, v0, v1, geo):
     """Edge id of piece p joining vertices v0, v1 (−1 if they are not an edge)."""
     edge_offsets, edges = geo[16], geo[17]
@@ -106,7 +106,7 @@ def _find_edge(p, v0, v1, geo):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def support_feature(p, side, frame, geo, world, tol, poly, pid):
     """Project the support feature of piece p on the plane; return its vertex count m.
 
@@ -118,8 +118,9 @@ def support_feature(p, side, frame, geo, world, tol, poly, pid):
         (ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z): origin and basis (world, m).
     tol : float
         Vertices within ``tol`` (m) of the extreme belong to the support.
-    poly : (M, 3) float64, out
-        q₁, q₂ (m, plane coordinates) and height h = n·(x − o) of the feature's vertices.
+    poly : (M, 4) float64, out
+        q₁, q₂ (m, plane coordinates), height h = n·(x − o) of the feature's vertices and the
+        length of the side to the next vertex (m).
     pid : (M, 2) int64, out
         Vertex id, and the edge id from this vertex to the next (−1: none).
 
@@ -183,31 +184,38 @@ def support_feature(p, side, frame, geo, world, tol, poly, pid):
         poly[k, 0] = t1x * dx + t1y * dy + t1z * dz
         poly[k, 1] = t2x * dx + t2y * dy + t2z * dz
         poly[k, 2] = nx * dx + ny * dy + nz * dz
+    for k in range(m):
+        j = k + 1 if k + 1 < m else 0
+        poly[k, 3] = math.hypot(poly[j, 0] - poly[k, 0], poly[j, 1] - poly[k, 1])
     return m, face
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contains(poly, m, qx, qy, eps):
     """Whether plane point q lies in the projected feature ``poly[:m]`` (within eps, m)."""
+    eps2 = eps * eps
     if m == 1:
-        return math.hypot(qx - poly[0, 0], qy - poly[0, 1]) <= eps
+        dx = qx - poly[0, 0]
+        dy = qy - poly[0, 1]
+        return dx * dx + dy * dy <= eps2
     if m == 2:
         ex = poly[1, 0] - poly[0, 0]
         ey = poly[1, 1] - poly[0, 1]
-        le2 = ex * ex + ey * ey
-        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / le2
+        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / (poly[0, 3] * poly[0, 3])
         u = min(max(u, 0.0), 1.0)
-        return math.hypot(qx - poly[0, 0] - u * ex, qy - poly[0, 1] - u * ey) <= eps
+        dx = qx - poly[0, 0] - u * ex
+        dy = qy - poly[0, 1] - u * ey
+        return dx * dx + dy * dy <= eps2
     for k in range(m):
         j = k + 1 if k + 1 < m else 0
         ex = poly[j, 0] - poly[k, 0]
         ey = poly[j, 1] - poly[k, 1]
-        if (ex * (qy - poly[k, 1]) - ey * (qx - poly[k, 0])) < -eps * math.hypot(ex, ey):
+        if (ex * (qy - poly[k, 1]) - ey * (qx - poly[k, 0])) < -eps * poly[k, 3]:
             return False
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def height(poly, m, qx, qy, plane):
     """Height along n (m) of the projected feature at plane point q: the vertex, the edge's
     line (by its projected parameter), or the face plane ``plane`` = (a, b, c) with
@@ -223,7 +231,7 @@ def height(poly, m, qx, qy, plane):
     return plane[0] + plane[1] * qx + plane[2] * qy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def face_plane(f, frame, world):
     """(a, b, c) with height h = a + b q₁ + c q₂ on face f's plane in the pair frame."""
     ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z = frame
@@ -238,15 +246,18 @@ def face_plane(f, frame, world):
     return a, -(fx * t1x + fy * t1y + fz * t1z) / fn, -(fx * t2x + fy * t2y + fz * t2z) / fn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _near_point(pts, npt, qx, qy, eps):
+    eps2 = eps * eps
     for i in range(npt):
-        if math.hypot(pts[i, 0] - qx, pts[i, 1] - qy) <= eps:
+        dx = pts[i, 0] - qx
+        dy = pts[i, 1] - qy
+        if dx * dx + dy * dy <= eps2:
             return True
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add(pts, pint, npt, q, h, kind, fa, fb):
     """Record patch point (q₁, q₂), heights (h_A, h_B), provenance; returns the new count."""
     if npt < pts.shape[0]:
@@ -261,7 +272,7 @@ def _add(pts, pint, npt, q, h, kind, fa, fb):
     return npt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def clip_features(fa, ma, fb, mb, plane_a, plane_b, eps, scratch):
     """Intersection of the projected features of A (``fa[:ma]``) and B (``fb[:mb]``).
 
@@ -296,14 +307,14 @@ def clip_features(fa, ma, fb, mb, plane_a, plane_b, eps, scratch):
         ay = pa[i, 1]
         ux = pa[i1, 0] - ax
         uy = pa[i1, 1] - ay
-        la = math.hypot(ux, uy)
+        la = pa[i, 3]
         for j in range(nb):
             j1 = j + 1 if j + 1 < mb else 0
             bx = pb[j, 0]
             by = pb[j, 1]
             vx = pb[j1, 0] - bx
             vy = pb[j1, 1] - by
-            lb = math.hypot(vx, vy)
+            lb = pb[j, 3]
             den = ux * vy - uy * vx
             if abs(den) <= 1e-12 * la * lb:
                 continue  # parallel in projection: the ends above cover the overlap
@@ -321,7 +332,7 @@ def clip_features(fa, ma, fb, mb, plane_a, plane_b, eps, scratch):
     return npt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def area_shares(pts, npt, order, ell, eps):
     """Area share (m²) of every patch point into pts[:, 4] (module doc, step 4).
 
@@ -343,7 +354,7 @@ def area_shares(pts, npt, order, ell, eps):
     cy /= npt
     # Angular order about the mean (insertion sort of a handful of points).
     for i in range(npt):
-        pts[i, 5] = math.atan2(pts[i, 1] - cy, pts[i, 0] - cx)
+        pts[i, 5] = _pseudo_angle(pts[i, 0] - cx, pts[i, 1] - cy)
         order[i] = i
     for i in range(1, npt):
         k = order[i]
@@ -368,11 +379,14 @@ def area_shares(pts, npt, order, ell, eps):
     i1 = 1
     for i in range(npt):
         for j in range(i + 1, npt):
-            d = math.hypot(pts[i, 0] - pts[j, 0], pts[i, 1] - pts[j, 1])
+            dx = pts[i, 0] - pts[j, 0]
+            dy = pts[i, 1] - pts[j, 1]
+            d = dx * dx + dy * dy
             if d > length:
                 length = d
                 i0 = i
                 i1 = j
+    length = math.sqrt(length)
     a_line = max(length * LINE_WIDTH * ell, a_point)
     if npt >= 3 and area > a_line:
         _wachspress_shares(pts, npt, order, area, gx / area, gy / area)
@@ -402,7 +416,7 @@ def area_shares(pts, npt, order, ell, eps):
     return a_line
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wachspress_shares(pts, npt, order, area, cx, cy):
     """a_i = (T_{i-1} + T_i)/3 + (A/3) λ_i (module doc) for the polygon pts[order[:npt]]."""
     wsum = 0.0
@@ -419,6 +433,18 @@ def _wachspress_shares(pts, npt, order, area, cx, cy):
         pts[q, 4] = (t_prev + t_next) / 3.0
     for i in range(npt):
         pts[i, 4] += area / 3.0 * pts[i, 5] / wsum
+
+
+@njit(cache=True, inline="always")
+def _pseudo_angle(dx, dy):
+    """A monotonic stand-in for atan2(dy, dx) in [0, 4) (the "diamond angle"): orders points
+    by angle without a transcendental function."""
+    s = abs(dx) + abs(dy)
+    if s == 0.0:
+        return 0.0
+    if dy >= 0.0:
+        return dy / s if dx >= 0.0 else 2.0 - dy / s
+    return 2.0 - dy / s if dx < 0.0 else 4.0 + dy / s
 
 
 @njit(cache=True, inline="always")

@@ -135,7 +135,7 @@ def world_geometry3d(pos, geo, world):
             dirw[k, 2] = r20 * x + r21 * y + r22 * z
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def separation(ux, uy, uz, vw, a0, a1, b0, b1, ox, oy, oz):
     """Best separation of vertex ranges A = [a0, a1) and B = [b0, b1) along ±u.
 
@@ -181,7 +181,7 @@ def edge_axis(dirw, ia, ib):
     return wx / s, wy / s, wz / s, s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def axis_value(kind, i, j, pa, pb, geo, world):
     """Separation (s, nx, ny, nz) along a persisted axis: kind AXIS_FACE_A / AXIS_FACE_B with
     i the global face-axis index, or AXIS_EDGES with i, j the edge directions of A and B.
@@ -204,7 +204,7 @@ def axis_value(kind, i, j, pa, pb, geo, world):
     return s, sg * ux, sg * uy, sg * uz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def full_sat(pa, pb, geo, world, size):
     """The best candidate axis of pieces pa (A) and pb (B) (see the module doc).
 
@@ -299,7 +299,7 @@ def relative_pose(pos, ba, bb):
     return tx, ty, tz, qw, qx, qy, qz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def relative_motion(pos, ba, bb, ref, radius_b):
     """Bound D (m) on the motion of B's points in A's frame since the reference pose ``ref``
     = (t_rel (3), q_rel (4)) of a pair-state row: |Δt_rel| + θ_rel · R_B (module doc)."""
