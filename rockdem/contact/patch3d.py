@@ -201,7 +201,8 @@ def contains(poly, m, qx, qy, eps):
     if m == 2:
         ex = poly[1, 0] - poly[0, 0]
         ey = poly[1, 1] - poly[0, 1]
-        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / (poly[0, 3] * poly[0, 3])
+        # An edge seen end-on (nearly along n) projects to a point.
+        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / max(poly[0, 3] ** 2, 1e-300)
         u = min(max(u, 0.0), 1.0)
         dx = qx - poly[0, 0] - u * ex
         dy = qy - poly[0, 1] - u * ey
@@ -225,7 +226,7 @@ def height(poly, m, qx, qy, plane):
     if m == 2:
         ex = poly[1, 0] - poly[0, 0]
         ey = poly[1, 1] - poly[0, 1]
-        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / (ex * ex + ey * ey)
+        u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / max(ex * ex + ey * ey, 1e-300)
         u = min(max(u, 0.0), 1.0)
         return poly[0, 2] + u * (poly[1, 2] - poly[0, 2])
     return plane[0] + plane[1] * qx + plane[2] * qy
@@ -286,7 +287,9 @@ def clip_features(fa, ma, fb, mb, plane_a, plane_b, eps, scratch):
     pts, pint = scratch[0], scratch[1]
     npt = 0
     for k in range(ma):
-        if contains(pb, mb, pa[k, 0], pa[k, 1], eps):
+        if contains(pb, mb, pa[k, 0], pa[k, 1], eps) and not _near_point(
+            pts, npt, pa[k, 0], pa[k, 1], eps
+        ):
             hb = height(pb, mb, pa[k, 0], pa[k, 1], plane_b)
             q = (pa[k, 0], pa[k, 1])
             npt = _add(pts, pint, npt, q, (pa[k, 2], hb), P_VERTEX_A, ia[k, 0], -1)
@@ -387,6 +390,11 @@ def area_shares(pts, npt, order, ell, eps):
                 i0 = i
                 i1 = j
     length = math.sqrt(length)
+    if length <= eps:
+        # Coincident points (an edge seen end-on): a point patch shared equally.
+        for i in range(npt):
+            pts[i, 4] = a_point / npt
+        return a_point
     a_line = max(length * LINE_WIDTH * ell, a_point)
     if npt >= 3 and area > a_line:
         _wachspress_shares(pts, npt, order, area, gx / area, gy / area)

@@ -433,3 +433,30 @@ def test_pair_state_survives_pair_rebuilds():
         assert np.array_equal(tight.contacts.cgeo[:n1], loose.contacts.cgeo[:n2])
         assert np.array_equal(tight.contacts.cint[:n1], loose.contacts.cint[:n2])
     assert tight.rebuilds == 20 and loose.rebuilds == 1
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_pairs_in_contact_give_a_patch(seed):
+    """Random convex polyhedra at random poses: every pair within the tolerance gets at least
+    one row; all rows finite with positive areas; the deepest row's gap is the pair's
+    separation (the common plane's support points are in the patch)."""
+    found = 0
+    for k in range(40):
+        rng = np.random.default_rng(1000 * seed + k)
+        m = rng.integers(4, 14)
+        p1 = polyhedron_from_points(rng.normal(size=(m, 3)))
+        p2 = polyhedron_from_points(rng.normal(size=(m, 3)) + rng.normal(size=3) * 1.5)
+        b = blocks_of([p1, p2])
+        pos = poses(b)
+        pos[1, 3:] = Rotation.random(random_state=rng).as_quat()[[3, 0, 1, 2]]
+        d = ContactDetector3D(b, TOL, 0.0)
+        n = d.detect(pos)
+        if d.n_pairs == 0 or d.pairs.pf[0, 8] > TOL:
+            assert n == 0
+            continue
+        found += 1
+        g = d.contacts.cgeo[:n]
+        assert n > 0 and np.all(np.isfinite(g)) and np.all(g[:, CG3_AREA] > 0)
+        np.testing.assert_allclose(g[:, CG3_GAP].min(), d.pairs.pf[0, 8], atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(g[:, CG3_NX : CG3_NZ + 1], axis=1), 1.0)
+    assert found >= 10
