@@ -110,27 +110,9 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
-def _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats):
-    """Common-plane axis of pair row k: (s, nx, ny, nz, searched). Updates the pair state
-    after a full search (reference pose and axis; G₀ is set by the caller)."""
-    piece_block, size, radius = geo[0], geo[14], geo[15]
-    pf, pi = pstate
-    tol = cfg[0]
-    axis_tol = cfg[1]
-    ba = piece_block[pa]
-    bb = piece_block[pb]
-    if pi[k, PI_VALID] == 1:
-        s, nx, ny, nz = axis_value(pi[k, PI_KIND], pi[k, PI_I], pi[k, PI_J], pa, pb, geo, world)
-        if s > tol:
-            stats[2] += 1
-            return s, nx, ny, nz, False
-        if s > -1e299:
-            motion = relative_motion(pos, ba, bb, pf[k], radius[bb])
-            if keep_last_axis(s, pf[k, PF_G0], motion, axis_tol):
-                stats[1] += 1
-                return s, nx, ny, nz, False
-    stats[0] += 1
-    s, nx, ny, nz, kind, i, j = full_sat(pa, pb, geo, world, size[pa] + size[pb])
+def _store_reference(k, pos, ba, bb, pf, pi, kind, i, j):
+    """After a full search of pair row k: its reference pose, its axis; G₀ = +inf until the
+    caller knows it."""
     tx, ty, tz, qw, qx, qy, qz = relative_pose(pos, ba, bb)
     pf[k, 0] = tx
     pf[k, 1] = ty
@@ -144,7 +126,6 @@ def _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats):
     pi[k, PI_KIND] = kind
     pi[k, PI_I] = i
     pi[k, PI_J] = j
-    return s, nx, ny, nz, True
 
 
 @njit(cache=True, inline="always")
@@ -159,62 +140,27 @@ def _tag_joint(tag):
 
 
 @njit(cache=True, inline="always")
-def _joint(fa, ma, fb, mb, nx, ny, nz, geo, world, mats):
+def _joint(fa, ma, fb, mb, nx, ny, nz, face_joint, fnw, mat_a, mat_b, pair_joint):
     """Joint of the pair's patch (module doc). ``fa``, ``fb`` the support faces of A and B,
-    ``ma``, ``mb`` their feature vertex counts, ``mats`` (material A, material B, pair_joint)."""
-    face_joint = geo[11]
-    fnw = world[1]
+    ``ma``, ``mb`` their feature vertex counts."""
     jb = _tag_joint(face_joint[fb])
     ja = _tag_joint(face_joint[fa])
     if mb >= 3 and jb >= 0:
         return jb
     if ma >= 3 and ja >= 0:
         return ja
-    for f, j in ((fb, jb), (fa, ja)):
-        c = abs(fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz)
-        if j >= 0 and c >= COS_ALONG:
-            return j
-    mat_a, mat_b, pair_joint = mats
+    if jb >= 0 and abs(fnw[fb, 0] * nx + fnw[fb, 1] * ny + fnw[fb, 2] * nz) >= COS_ALONG:
+        return jb
+    if ja >= 0 and abs(fnw[fa, 0] * nx + fnw[fa, 1] * ny + fnw[fa, 2] * nz) >= COS_ALONG:
+        return ja
     return pair_joint[mat_a, mat_b]
 
 
 @njit(cache=True, inline="always")
-def _patch(code, pa, pb, normal, geo, world, tables, tol, out, n, scratch):
-    """Sub-contact rows of one pair from row ``n`` on; returns (new row count, smallest gap).
-
-    ``normal`` = (nx, ny, nz) from B to A; ``tables`` = (block_material, pair_joint);
-    ``out`` = (cint, cgeo); ``scratch`` = (poly_a, pid_a, poly_b, pid_b, pts, pint, order).
-    """
-    piece_block, size = geo[0], geo[14]
-    block_material, pair_joint = tables
-    cint, cgeo = out
-    poly_a, pid_a, poly_b, pid_b, pts, pint, order = scratch
-    nx, ny, nz = normal
-    pcw = world[4]
-    ox = pcw[pa, 0]
-    oy = pcw[pa, 1]
-    oz = pcw[pa, 2]
-    t1x, t1y, t1z = initial_tangent(nx, ny, nz)
-    t2x = ny * t1z - nz * t1y
-    t2y = nz * t1x - nx * t1z
-    t2z = nx * t1y - ny * t1x
-    frame = (ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z)
-    ma, fa = support_feature(pa, 0, frame, geo, world, tol, poly_a, pid_a)
-    mb, fb = support_feature(pb, 1, frame, geo, world, tol, poly_b, pid_b)
-    ell = min(size[pa], size[pb])
-    eps = EPS_REL * (size[pa] + size[pb])
-    plane_a = face_plane(fa, frame, world)
-    plane_b = face_plane(fb, frame, world)
-    npt = clip_features(
-        (poly_a, pid_a), ma, (poly_b, pid_b), mb, plane_a, plane_b, eps, (pts, pint)
-    )
-    area_shares(pts, npt, order, ell, eps)
-    ba = piece_block[pa]
-    bb = piece_block[pb]
-    joint = _joint(
-        fa, ma, fb, mb, nx, ny, nz, geo, world,
-        (block_material[ba], block_material[bb], pair_joint),
-    )  # fmt: skip
+def _write_rows(n, code, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, cint, cgeo):
+    """Rows of one pair's patch points from row ``n`` on, sorted by sub-contact key; returns
+    (new row count, smallest gap). ``frame`` as :func:`.patch3d.support_feature`."""
+    ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z = frame
     for i in range(npt):
         prov = pint[i, 0]
         if prov == P_VERTEX_A:
@@ -239,6 +185,7 @@ def _patch(code, pa, pb, normal, geo, world, tables, tol, out, n, scratch):
         gap = pts[i, 2] - pts[i, 3]
         gmin = min(gmin, gap)
         if n < capacity:
+            # A vertex of B is recorded from B's side: B is the row's "A", the normal flips.
             sg = -1.0 if prov == P_VERTEX_B else 1.0
             cint[n, CI_PAIR] = code
             cint[n, CI_VERTEX] = pint[i, 3]
@@ -298,23 +245,81 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
         Number of sub-contact rows; larger than the capacity when ``out`` overflowed (only the
         count is then meaningful; the pair state is still valid).
     """
-    n_pieces = geo[0].shape[0]
+    # Every tuple is unpacked once here: an array taken out of a tuple inside the pair loop
+    # costs a reference-count update (measured: 4× the cost of the axis test itself).
+    piece_block, vertex_offsets, _, face_offsets, fvo, fverts, face_edge = geo[:7]
+    axis_offsets, axis_face, face_joint, dir_offsets = geo[9], geo[10], geo[11], geo[12]
+    size, radius, edge_offsets, edges = geo[14], geo[15], geo[16], geo[17]
+    vw, fnw, fdw, dirw, pcw = world
+    block_material, pair_joint = tables
+    pf, pi = pstate
+    cint, cgeo = out
+    poly_a, pid_a, poly_b, pid_b, pts, pint, order = scratch
+    n_pieces = piece_block.shape[0]
     tol = cfg[0]
-    pf = pstate[0]
+    axis_tol = cfg[1]
     n = 0
     for k in range(n_pairs):
         pa = pairs[k, 0]
         pb = pairs[k, 1]
-        s, nx, ny, nz, searched = _pair_axis(k, pa, pb, pos, geo, world, cfg, pstate, stats)
+        ba = piece_block[pa]
+        bb = piece_block[pb]
+        searched = True
+        if pi[k, PI_VALID] == 1:
+            s, nx, ny, nz = axis_value(
+                pi[k, PI_KIND], pi[k, PI_I], pi[k, PI_J], pa, pb, vertex_offsets, axis_face,
+                vw, fnw, dirw, pcw,
+            )  # fmt: skip
+            if s > tol:
+                stats[STAT_APART] += 1
+                searched = False
+            elif s > -1e299 and keep_last_axis(
+                s, pf[k, PF_G0], relative_motion(pos, ba, bb, pf, k, radius[bb]), axis_tol
+            ):
+                stats[STAT_KEPT] += 1
+                searched = False
+        if searched:
+            stats[STAT_FULL] += 1
+            s, nx, ny, nz, kind, i, j = full_sat(
+                pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw,
+                pcw, size[pa] + size[pb],
+            )  # fmt: skip
+            _store_reference(k, pos, ba, bb, pf, pi, kind, i, j)
         pf[k, PF_S] = s
         pf[k, PF_S + 1] = nx
         pf[k, PF_S + 2] = ny
         pf[k, PF_S + 3] = nz
         if s > tol:
             continue
-        stats[3] += 1
-        code = pa * n_pieces + pb
-        n, gmin = _patch(code, pa, pb, (nx, ny, nz), geo, world, tables, tol, out, n, scratch)
+        stats[STAT_CONTACT] += 1
+        # The patch on the common plane (origin: A's vertex mean; basis t1, t2 = n × t1).
+        t1x, t1y, t1z = initial_tangent(nx, ny, nz)
+        frame = (
+            pcw[pa, 0], pcw[pa, 1], pcw[pa, 2], nx, ny, nz, t1x, t1y, t1z,
+            ny * t1z - nz * t1y, nz * t1x - nx * t1z, nx * t1y - ny * t1x,
+        )  # fmt: skip
+        ma, fa = support_feature(
+            pa, 0, frame, tol, poly_a, pid_a, vertex_offsets, face_offsets, fvo, fverts,
+            face_edge, edge_offsets, edges, vw, fnw,
+        )  # fmt: skip
+        mb, fb = support_feature(
+            pb, 1, frame, tol, poly_b, pid_b, vertex_offsets, face_offsets, fvo, fverts,
+            face_edge, edge_offsets, edges, vw, fnw,
+        )  # fmt: skip
+        eps = EPS_REL * (size[pa] + size[pb])
+        npt = clip_features(
+            poly_a, pid_a, ma, poly_b, pid_b, mb, face_plane(fa, frame, fnw, fdw),
+            face_plane(fb, frame, fnw, fdw), eps, pts, pint,
+        )  # fmt: skip
+        area_shares(pts, npt, order, min(size[pa], size[pb]), eps)
+        joint = _joint(
+            fa, ma, fb, mb, nx, ny, nz, face_joint, fnw, block_material[ba], block_material[bb],
+            pair_joint,
+        )  # fmt: skip
+        n, gmin = _write_rows(
+            n, pa * n_pieces + pb, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, cint,
+            cgeo,
+        )  # fmt: skip
         if searched:
             # G₀: −penetration depth when overlapping; when apart, an upper bound of the
             # distance (every patch gap joins a point of A to a point of B).

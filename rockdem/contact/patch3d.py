@@ -83,10 +83,9 @@ def pack_key(kind, feature_a, feature_b):
 
 
 @njit(cache=True, inline="always")
-def support_face(p, sign, nx, ny, nz, geo, fnw):
+def support_face(p, sign, nx, ny, nz, face_offsets, fnw):
     """Face of piece p whose world normal is most aligned with sign · n; of faces tied to
     1e-9 (the two slopes at a symmetric ridge), the first, so that round-off cannot choose."""
-    face_offsets = geo[3]
     best = -2.0
     for f in range(face_offsets[p], face_offsets[p + 1]):
         best = max(best, sign * (fnw[f, 0] * nx + fnw[f, 1] * ny + fnw[f, 2] * nz))
@@ -97,9 +96,8 @@ def support_face(p, sign, nx, ny, nz, geo, fnw):
 
 
 @njit(cache=True, inline="always")
-def _find_edge(p, v0, v1, geo):
+def _find_edge(p, v0, v1, edge_offsets, edges):
     """Edge id of piece p joining vertices v0, v1 (−1 if they are not an edge)."""
-    edge_offsets, edges = geo[16], geo[17]
     for e in range(edge_offsets[p], edge_offsets[p + 1]):
         if (edges[e, 0] == v0 and edges[e, 1] == v1) or (edges[e, 0] == v1 and edges[e, 1] == v0):
             return e
@@ -107,7 +105,10 @@ def _find_edge(p, v0, v1, geo):
 
 
 @njit(cache=True, inline="always")
-def support_feature(p, side, frame, geo, world, tol, poly, pid):
+def support_feature(
+    p, side, frame, tol, poly, pid, vertex_offsets, face_offsets, fvo, fverts, face_edge,
+    edge_offsets, edges, vw, fnw,
+):  # fmt: skip
     """Project the support feature of piece p on the plane; return its vertex count m.
 
     Parameters
@@ -123,6 +124,10 @@ def support_feature(p, side, frame, geo, world, tol, poly, pid):
         length of the side to the next vertex (m).
     pid : (M, 2) int64, out
         Vertex id, and the edge id from this vertex to the next (−1: none).
+    vertex_offsets, face_offsets, fvo, fverts, face_edge, edge_offsets, edges
+        The packed geometry's topology (:mod:`rockdem.contact.buffers3d`), passed one by one:
+        unpacking a tuple of arrays per pair costs a reference count per array.
+    vw, fnw : world vertices and face normals.
 
     Returns
     -------
@@ -131,8 +136,6 @@ def support_feature(p, side, frame, geo, world, tol, poly, pid):
         with the feature's outward direction (∓n).
     """
     ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z = frame
-    vertex_offsets, fvo, fverts, face_edge = geo[1], geo[4], geo[5], geo[6]
-    vw, fnw = world[0], world[1]
     sign = -1.0 if side == 0 else 1.0
     ext = -1e300
     for v in range(vertex_offsets[p], vertex_offsets[p + 1]):
@@ -149,14 +152,14 @@ def support_feature(p, side, frame, geo, world, tol, poly, pid):
             elif count == 1:
                 second = v
             count += 1
-    face = support_face(p, sign, nx, ny, nz, geo, fnw)
+    face = support_face(p, sign, nx, ny, nz, face_offsets, fnw)
     m = 0
     if count == 1:
         pid[0, 0] = first
         pid[0, 1] = -1
         m = 1
     elif count == 2:
-        e = _find_edge(p, first, second, geo)
+        e = _find_edge(p, first, second, edge_offsets, edges)
         if e >= 0:
             pid[0, 0] = first
             pid[0, 1] = e
@@ -233,10 +236,9 @@ def height(poly, m, qx, qy, plane):
 
 
 @njit(cache=True, inline="always")
-def face_plane(f, frame, world):
+def face_plane(f, frame, fnw, fdw):
     """(a, b, c) with height h = a + b q₁ + c q₂ on face f's plane in the pair frame."""
     ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z = frame
-    fnw, fdw = world[1], world[2]
     fx = fnw[f, 0]
     fy = fnw[f, 1]
     fz = fnw[f, 2]
@@ -274,17 +276,14 @@ def _add(pts, pint, npt, q, h, kind, fa, fb):
 
 
 @njit(cache=True, inline="always")
-def clip_features(fa, ma, fb, mb, plane_a, plane_b, eps, scratch):
-    """Intersection of the projected features of A (``fa[:ma]``) and B (``fb[:mb]``).
+def clip_features(pa, ia, ma, pb, ib, mb, plane_a, plane_b, eps, pts, pint):
+    """Intersection of the projected features of A (``pa[:ma]``) and B (``pb[:mb]``).
 
-    ``fa``, ``fb`` are the (poly, pid) of :func:`support_feature`; ``plane_a``, ``plane_b``
-    their face planes (used when m ≥ 3). Writes the points into ``scratch`` (pts, pint):
-    pts[i] = (q₁, q₂, h_A, h_B, area share), pint[i] = (provenance P_*, feature of A,
-    feature of B, key). Returns the number of points.
+    ``pa, ia`` and ``pb, ib`` are the (poly, pid) of :func:`support_feature`; ``plane_a``,
+    ``plane_b`` their face planes (used when m ≥ 3). Writes the points into ``pts``
+    (q₁, q₂, h_A, h_B, area share, work) and ``pint`` (provenance P_*, feature of A, feature of
+    B, key). Returns the number of points.
     """
-    pa, ia = fa
-    pb, ib = fb
-    pts, pint = scratch[0], scratch[1]
     npt = 0
     for k in range(ma):
         if contains(pb, mb, pa[k, 0], pa[k, 1], eps) and not _near_point(

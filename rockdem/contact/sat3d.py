@@ -182,12 +182,12 @@ def edge_axis(dirw, ia, ib):
 
 
 @njit(cache=True, inline="always")
-def axis_value(kind, i, j, pa, pb, geo, world):
+def axis_value(kind, i, j, pa, pb, vertex_offsets, axis_face, vw, fnw, dirw, pcw):
     """Separation (s, nx, ny, nz) along a persisted axis: kind AXIS_FACE_A / AXIS_FACE_B with
     i the global face-axis index, or AXIS_EDGES with i, j the edge directions of A and B.
-    n from B to A; s = −1e300 when an edge axis has become degenerate."""
-    vertex_offsets, axis_face = geo[1], geo[10]
-    vw, fnw, _, dirw, pcw = world
+    n from B to A; s = −1e300 when an edge axis has become degenerate. Arrays: the packed
+    geometry's ``vertex_offsets``, ``axis_face`` and the world ``vertices``, ``face_normal``,
+    ``edge_dir``, ``piece_centre`` (:func:`world_geometry3d`)."""
     if kind == AXIS_EDGES:
         ux, uy, uz, sn = edge_axis(dirw, i, j)
         if sn < SIN_SKIP:
@@ -205,16 +205,19 @@ def axis_value(kind, i, j, pa, pb, geo, world):
 
 
 @njit(cache=True, inline="always")
-def full_sat(pa, pb, geo, world, size):
+def full_sat(
+    pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw, pcw, size
+):
     """The best candidate axis of pieces pa (A) and pb (B) (see the module doc).
+
+    Arrays as :func:`axis_value`, plus the CSR offsets of the face axes and edge directions;
+    ``size`` (m) the pair's size (scale of the edge-axis preference).
 
     Returns
     -------
     (s, nx, ny, nz, kind, i, j)
         Separation (m), unit normal from B to A, and the axis identity for the pair state.
     """
-    vertex_offsets, axis_offsets, axis_face, dir_offsets = geo[1], geo[9], geo[10], geo[12]
-    vw, fnw, _, dirw, pcw = world
     a0 = vertex_offsets[pa]
     a1 = vertex_offsets[pa + 1]
     b0 = vertex_offsets[pb]
@@ -300,18 +303,19 @@ def relative_pose(pos, ba, bb):
 
 
 @njit(cache=True, inline="always")
-def relative_motion(pos, ba, bb, ref, radius_b):
-    """Bound D (m) on the motion of B's points in A's frame since the reference pose ``ref``
-    = (t_rel (3), q_rel (4)) of a pair-state row: |Δt_rel| + θ_rel · R_B (module doc)."""
+def relative_motion(pos, ba, bb, ref, k, radius_b):
+    """Bound D (m) on the motion of B's points in A's frame since the reference pose
+    ``ref[k, :7]`` = (t_rel (3), q_rel (4)) of a pair-state row: |Δt_rel| + θ_rel · R_B
+    (module doc)."""
     tx, ty, tz, qw, qx, qy, qz = relative_pose(pos, ba, bb)
-    dx = tx - ref[0]
-    dy = ty - ref[1]
-    dz = tz - ref[2]
+    dx = tx - ref[k, 0]
+    dy = ty - ref[k, 1]
+    dz = tz - ref[k, 2]
     # δq = conj(q_ref) ⊗ q_rel; θ = 2 atan2(|vec δq|, |w δq|) is accurate for small angles.
-    rw = ref[3]
-    rx = -ref[4]
-    ry = -ref[5]
-    rz = -ref[6]
+    rw = ref[k, 3]
+    rx = -ref[k, 4]
+    ry = -ref[k, 5]
+    rz = -ref[k, 6]
     ew = rw * qw - rx * qx - ry * qy - rz * qz
     ex = rw * qx + rx * qw + ry * qz - rz * qy
     ey = rw * qy - rx * qz + ry * qw + rz * qx
