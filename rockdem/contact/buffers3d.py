@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rockdem.core.errors import SceneError
 from rockdem.core.layout import N_CFLAG, N_CINT
 from rockdem.core.layout3d import N_CGEO3, N_CHIST3
 
@@ -80,7 +81,11 @@ def pack_pieces3d(blocks) -> tuple:
         axis_offsets.append(len(axis_face))
         e = blocks.edges[blocks.edge_offsets[p] : blocks.edge_offsets[p + 1]]
         d = v[e[:, 1]] - v[e[:, 0]]
-        d /= np.linalg.norm(d, axis=1)[:, None]
+        length = np.linalg.norm(d, axis=1)
+        if len(e) == 0 or not np.all(length > 0.0):
+            name = blocks.names[blocks.piece_block[p]]
+            raise SceneError(f"block '{name}': piece {p} has no edges or an edge of zero length")
+        d /= length[:, None]
         dir_body.extend(d[_unique_directions(d)])
         dir_offsets.append(len(dir_body))
         size[p] = np.sqrt(np.mean(blocks.face_area[f0:f1]))

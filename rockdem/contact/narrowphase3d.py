@@ -61,6 +61,7 @@ from rockdem.contact.sat3d import (
     world_geometry3d,
 )
 from rockdem.core.codes import FREE
+from rockdem.core.errors import SceneError
 from rockdem.core.layout import (
     CI_BLOCK_A,
     CI_BLOCK_B,
@@ -377,6 +378,10 @@ class ContactDetector3D:
         self, blocks, tolerance, margin, block_material=None, pair_joint=None, axis_tol=None
     ):
 
+        if not (np.isfinite(tolerance) and tolerance > 0.0):
+            raise SceneError(f"contact detection: tolerance = {tolerance!r} m, expected > 0")
+        if not (np.isfinite(margin) and margin >= 0.0):
+            raise SceneError(f"contact detection: margin = {margin!r} m, expected >= 0")
         self.geo = pack_pieces3d(blocks)
         self.world = world_arrays(self.geo)
         nb = len(self.geo[15])

@@ -460,3 +460,12 @@ def test_random_pairs_in_contact_give_a_patch(seed):
         np.testing.assert_allclose(g[:, CG3_GAP].min(), d.pairs.pf[0, 8], atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(g[:, CG3_NX : CG3_NZ + 1], axis=1), 1.0)
     assert found >= 10
+
+
+def test_bad_settings_are_refused_with_a_scene_error():
+    from rockdem.core.errors import SceneError
+
+    b = blocks_of(_configs()["face_nested"])
+    for kw in (dict(tolerance=0.0, margin=0.01), dict(tolerance=TOL, margin=-1.0)):
+        with pytest.raises(SceneError, match="tolerance|margin"):
+            ContactDetector3D(b, **kw)
