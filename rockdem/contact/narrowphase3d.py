@@ -45,6 +45,7 @@ from rockdem.contact.patch3d import (
     P_EDGES,
     P_VERTEX_A,
     P_VERTEX_B,
+    SNAP_FRACTION,
     area_shares,
     clip_features,
     face_plane,
@@ -307,7 +308,7 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
             pb, 1, frame, tol, poly_b, pid_b, vertex_offsets, face_offsets, fvo, fverts,
             face_edge, edge_offsets, edges, vw, fnw,
         )  # fmt: skip
-        eps = EPS_REL * (size[pa] + size[pb])
+        eps = max(EPS_REL * (size[pa] + size[pb]), SNAP_FRACTION * tol)
         npt = clip_features(
             poly_a, pid_a, ma, poly_b, pid_b, mb, face_plane(fa, frame, fnw, fdw),
             face_plane(fb, frame, fnw, fdw), eps, pts, pint,

@@ -11,9 +11,12 @@ Given the common-plane normal n (from B to A, :mod:`rockdem.contact.sat3d`):
    * a vertex of B inside A's projection → vertex–face sub-contact owned by B (the row's
      blocks are swapped and its normal is −n: the vertex's piece is always "A" of its row),
    * an edge of A crossing an edge of B (interior of both) → edge–edge sub-contact.
-   Points within ``EPS_REL`` × size of a point already found are the same point (coincident
-   vertices of equal faces give one point, the first found: A's vertex, then B's, then the
-   crossing). This one rule covers vertex–face, edge–face, edge–edge crossing (a point),
+   Points within the snap distance ε = max(EPS_REL × size, SNAP_FRACTION × tolerance) of a
+   point already found are the same point (coincident vertices of equal faces give one point,
+   the first found: A's vertex, then B's, then the crossing), and "inside" is inside to ε.
+   The snap keeps the sub-contact keys, hence their history, stable while aligned faces (a
+   stacked wall) jitter by less than ε; the patch it describes is exact to ε.
+   This one rule covers vertex–face, edge–face, edge–edge crossing (a point),
    edge–edge parallel (the overlap segment's two ends), and face–face partial or nested.
 3. Gap at a point q = h_A(q) − h_B(q): the heights along n of A's and B's support features
    above q (the face plane, the edge line or the vertex), negative when they overlap. The
@@ -41,8 +44,10 @@ from numba import njit
 
 from rockdem.core.layout3d import KEY_FEATURE_BITS, KIND3_EDGE_EDGE, KIND3_VERTEX_FACE
 
-#: Coincidence and inside tolerance of the projected features (× pair size).
+#: Coincidence and inside tolerance of the projected features: the larger of EPS_REL × the
+#: pair size (round-off) and SNAP_FRACTION × the contact tolerance (module doc).
 EPS_REL = 1e-9
+SNAP_FRACTION = 0.01
 #: Area of a point patch (× ℓ²) and width of a segment patch (× ℓ), ℓ the smaller piece size.
 POINT_AREA = 0.01
 LINE_WIDTH = 0.1
@@ -465,6 +470,7 @@ __all__ = [
     "KIND3_VERTEX_FACE",
     "LINE_WIDTH",
     "POINT_AREA",
+    "SNAP_FRACTION",
     "area_shares",
     "clip_features",
     "initial_tangent",

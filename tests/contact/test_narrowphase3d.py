@@ -469,3 +469,36 @@ def test_bad_settings_are_refused_with_a_scene_error():
     for kw in (dict(tolerance=0.0, margin=0.01), dict(tolerance=TOL, margin=-1.0)):
         with pytest.raises(SceneError, match="tolerance|margin"):
             ContactDetector3D(b, **kw)
+
+
+def test_rows_sorted_by_pair_and_key_and_history_carries():
+    """A small stacked wall: rows sorted by (PAIR, VERTEX) with unique keys; after a small
+    motion, contact.history.carry_history (the 2D kernel, at the 3D row width) finds every
+    persisting row by its key."""
+    from rockdem.contact.history import carry_history
+    from rockdem.core.layout import CI_PAIR
+    from rockdem.core.layout3d import N_CFLAG, N_CHIST3
+
+    polys = [box_polyhedron((-0.5, -0.5, -1), (2.5, 1.5, 0))]
+    for r in range(3):
+        for i in range(3):
+            x0 = 0.5 * (r % 2) + 0.6 * i
+            z0 = r * (0.3 - 1e-4) - 1e-4
+            polys.append(box_polyhedron((x0, 0, z0), (x0 + 0.6, 1, z0 + 0.3)))
+    b = blocks_of(polys, kind=[1] + [0] * 9)
+    d = ContactDetector3D(b, TOL, 0.01)
+    pos = poses(b)
+    n0 = d.detect(pos)
+    c0 = d.contacts.cint[:n0].copy()
+    keys = c0[:, CI_PAIR] * 2**50 + c0[:, CI_VERTEX]
+    assert n0 > 20 and np.all(np.diff(keys) > 0)
+    h0 = np.zeros((n0, N_CHIST3))
+    h0[:, 0] = np.arange(n0) + 1.0  # a row's own label
+    f0 = np.zeros((n0, N_CFLAG), np.int8)
+    pos[1:, :3] += np.random.default_rng(0).normal(size=(9, 3)) * 1e-6
+    n1 = d.detect(pos)
+    c1 = d.contacts.cint[:n1].copy()
+    h1 = np.zeros((n1, N_CHIST3))
+    kept = carry_history(n0, c0, h0, f0, n1, c1, h1, np.zeros((n1, N_CFLAG), np.int8), 1)
+    assert kept == n1 == n0
+    assert np.array_equal(h1[:, 0], np.arange(n0) + 1.0)
