@@ -324,8 +324,9 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
         )  # fmt: skip
         if searched:
             # G₀: −penetration depth when overlapping; when apart, an upper bound of the
-            # distance (every patch gap joins a point of A to a point of B).
-            pf[k, PF_G0] = s if s <= 0.0 else max(s, gmin)
+            # distance (every patch gap joins a point of A to a point of B, or to B's face
+            # plane within the snap distance eps of B's face).
+            pf[k, PF_G0] = s if s <= 0.0 else max(s, gmin + eps)
     return n
 
 

@@ -24,16 +24,19 @@ distance between the pieces (distance if apart, −penetration depth if overlapp
 1-Lipschitz in the Hausdorff distance of the Minkowski difference, which in the frame of
 block A moves by at most D = |Δt_rel| + θ_rel · R_B (relative translation of B's centroid in
 A's frame, relative rotation angle, B's radius) since the last full search. The SAT value F
-over the candidates satisfies F ≤ G ≤ G₀ + D, where G₀ is G at the last full search: G₀ = F₀
-when the pieces overlapped, and when they were apart G₀ ≤ the smallest gap of the patch points
-found (each is the length of a segment joining a point of A to a point of B). Hence keeping
-the last axis while
+over the candidates satisfies F ≤ G ≤ G₀ + D, where G₀ bounds G at the last full search: G₀ = F₀
+when the pieces overlapped, and when they were apart G₀ = the smallest gap of the patch points
+found + the snap distance ε of :mod:`rockdem.contact.patch3d` (a patch gap joins a point of A
+to a point of B, or to B's face plane within ε of the face). Hence keeping the last axis
+while
 
     s_last(t) ≥ G₀ + D(t) − axis_tol
 
 never misses a better candidate by more than ``axis_tol``; otherwise the full search runs
 again and becomes the new reference. A pair whose last axis separates by more than the
 contact tolerance is out of contact whatever F is (F ≥ s_last) and needs no search either.
+Only the last axis is re-evaluated, not its neighbours: the bound covers every candidate at
+once, and the full search it falls back on costs 15 axis evaluations for two boxes.
 """
 
 from __future__ import annotations
