@@ -118,6 +118,19 @@ def test_edge_edge_crossing():
     assert len(cint) == 1
     assert cint[0, CI_KIND] == KIND3_EDGE_EDGE
     assert (cint[0, CI_BLOCK_A], cint[0, CI_BLOCK_B]) == (0, 1)
+    # The key names the two ridges: the edges of A and of B whose ends are at the crossing's
+    # height (A's ridge at z = 0, B's at z = -DELTA, in the world frame at t = 0).
+    w = b.vertices.copy()
+    for blk in range(2):
+        lo, hi = b.vertex_offsets[blk], b.vertex_offsets[blk + 1]
+        w[lo:hi] = Rotation.from_quat(b.orientation[blk, [1, 2, 3, 0]]).apply(w[lo:hi])
+        w[lo:hi] += b.centroid[blk]
+    ridge = []
+    for blk, z in ((0, 0.0), (1, -DELTA)):
+        e0, e1 = b.edge_offsets[blk], b.edge_offsets[blk + 1]
+        on_ridge = np.all(np.isclose(w[b.edges[e0:e1], 2], z, atol=1e-12), axis=1)
+        ridge.append(e0 + int(np.nonzero(on_ridge)[0][0]))
+    assert cint[0, CI_VERTEX] == subcontact_key(KIND3_EDGE_EDGE, *ridge)
     np.testing.assert_allclose(cgeo[0, CG3_NX : CG3_NZ + 1], [0, 0, -1], atol=1e-14)
     np.testing.assert_allclose(cgeo[0, CG3_GAP], -DELTA, rtol=1e-10)
     np.testing.assert_allclose(cgeo[0, CG3_PX : CG3_PZ + 1], [0, 0, -DELTA / 2], atol=1e-12)
