@@ -19,8 +19,9 @@ solver's business); else the material-pair table ``pair_joint`` (holding the def
 Per-pair state (``pstate``, rows aligned with the pair list, carried across pair rebuilds by
 pair code with :func:`carry_pair_state`): ``pf`` (P, 12) float64 — relative pose of B in A's
 frame at the last full search (t_rel (3) m, q_rel (4)), G₀ (m), then this step's common plane:
-separation s (m) and unit normal n (3) from B to A; ``pi`` (P, 4) int64 — valid flag, axis
-kind, axis indices i, j.
+separation s (m) and unit normal n (3) from B to A (for a pair out of contact: an axis
+separating it by more than the tolerance, not necessarily the best); ``pi`` (P, 4) int64 —
+valid flag, axis kind, axis indices i, j.
 
 ``stats`` (4,) int64 counters (added to): full searches, last axis kept, pairs found apart
 along their last axis, pairs in contact.
@@ -284,7 +285,7 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
             stats[STAT_FULL] += 1
             s, nx, ny, nz, kind, i, j = full_sat(
                 pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw,
-                pcw, size[pa] + size[pb],
+                pcw, size[pa] + size[pb], tol,
             )  # fmt: skip
             _store_reference(k, pos, ba, bb, pf, pi, kind, i, j)
         pf[k, PF_S] = s

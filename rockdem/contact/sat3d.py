@@ -209,12 +209,14 @@ def axis_value(kind, i, j, pa, pb, vertex_offsets, axis_face, vw, fnw, dirw, pcw
 
 @njit(cache=True, inline="always")
 def full_sat(
-    pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw, pcw, size
+    pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw, pcw, size, stop
 ):
     """The best candidate axis of pieces pa (A) and pb (B) (see the module doc).
 
     Arrays as :func:`axis_value`, plus the CSR offsets of the face axes and edge directions;
-    ``size`` (m) the pair's size (scale of the edge-axis preference).
+    ``size`` (m) the pair's size (scale of the edge-axis preference). The search stops at the
+    first axis separating by more than ``stop`` (m; the contact tolerance): the pair is then
+    out of contact, and that axis is all the next step needs to check.
 
     Returns
     -------
@@ -250,6 +252,8 @@ def full_sat(
                 bnz = sg * uz
                 bkind = AXIS_FACE_A if side == 0 else AXIS_FACE_B
                 bi = k
+                if best > stop:
+                    return best, bnx, bny, bnz, bkind, bi, bj
     margin = EDGE_PREFERENCE * size
     for ia in range(dir_offsets[pa], dir_offsets[pa + 1]):
         for ib in range(dir_offsets[pb], dir_offsets[pb + 1]):
@@ -265,6 +269,8 @@ def full_sat(
                 bkind = AXIS_EDGES
                 bi = ia
                 bj = ib
+                if best > stop:
+                    return best, bnx, bny, bnz, bkind, bi, bj
     return best, bnx, bny, bnz, bkind, bi, bj
 
 

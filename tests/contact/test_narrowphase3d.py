@@ -515,3 +515,19 @@ def test_rows_sorted_by_pair_and_key_and_history_carries():
     kept = carry_history(n0, c0, h0, f0, n1, c1, h1, np.zeros((n1, N_CFLAG), np.int8), 1)
     assert kept == n1 == n0
     assert np.array_equal(h1[:, 0], np.arange(n0) + 1.0)
+
+
+def test_pair_apart_then_closing_in():
+    """A pair 10 mm apart (the search stops at the first axis beyond the tolerance): no rows;
+    lowered by 11 mm, the next detection searches again and finds the 1 mm overlap."""
+    a = box_polyhedron((0, 0, 0), (1, 1, 1))
+    top = box_polyhedron((0.2, 0.2, 1.01), (0.8, 0.8, 2))
+    b = blocks_of([a, top])
+    d = ContactDetector3D(b, TOL, 1.0)
+    pos = poses(b)
+    assert d.detect(pos) == 0 and d.pairs.pf[0, 8] > TOL
+    assert d.detect(pos) == 0 and d.stats[2] == 1  # apart along the last axis: no search
+    pos[1, 2] -= 0.011
+    n = d.detect(pos)
+    assert n == 4 and d.stats[0] == 2
+    np.testing.assert_allclose(d.contacts.cgeo[:n, CG3_GAP], -DELTA, rtol=1e-9)
