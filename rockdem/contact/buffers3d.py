@@ -137,7 +137,7 @@ def patch_scratch(geo: tuple) -> tuple:
         np.zeros((m, 4)),
         np.zeros((m, 2), np.int64),
         np.zeros((p, 6)),
-        np.zeros((p, 4), np.int64),
+        np.zeros((p, 5), np.int64),
         np.zeros(p, np.int64),
     )
 

@@ -92,6 +92,11 @@ from rockdem.core.layout3d import (
 #: A tagged face "lies along" the plane when |n_f · n| ≥ this (2D: |edge · n| < 0.1).
 COS_ALONG = float(np.sqrt(1.0 - 0.1**2))
 
+#: The full search of a pair stops at an axis separating it by more than this × the contact
+#: tolerance: the pair is out of contact, and with that margin its axis stays a separating
+#: one through a few steps of motion (stopping at the tolerance itself made jittering pairs
+#: near it search again every few steps).
+STOP_FACTOR = 4.0
 #: Default re-search tolerance of the persisted axis, as a fraction of the contact tolerance.
 AXIS_TOL_FRACTION = 0.01
 
@@ -162,7 +167,8 @@ def _joint(fa, ma, fb, mb, nx, ny, nz, face_joint, fnw, mat_a, mat_b, pair_joint
 @njit(cache=True, inline="always")
 def _write_rows(n, code, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, cint, cgeo):
     """Rows of one pair's patch points from row ``n`` on, sorted by sub-contact key; returns
-    (new row count, smallest gap). ``frame`` as :func:`.patch3d.support_feature`."""
+    (new row count, smallest gap of the exact points, smallest gap). ``frame`` as
+    :func:`.patch3d.support_feature`."""
     ox, oy, oz, nx, ny, nz, t1x, t1y, t1z, t2x, t2y, t2z = frame
     for i in range(npt):
         prov = pint[i, 0]
@@ -181,12 +187,15 @@ def _write_rows(n, code, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, ci
             j -= 1
         order[j + 1] = key
     gmin = 1e300
+    gexact = 1e300
     capacity = cint.shape[0]
     for r in range(npt):
         i = order[r]
         prov = pint[i, 0]
         gap = pts[i, 2] - pts[i, 3]
         gmin = min(gmin, gap)
+        if pint[i, 4] == 1:
+            gexact = min(gexact, gap)
         if n < capacity:
             # A vertex of B is recorded from B's side: B is the row's "A", the normal flips.
             sg = -1.0 if prov == P_VERTEX_B else 1.0
@@ -210,7 +219,7 @@ def _write_rows(n, code, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, ci
             cgeo[n, CG3_FY] = 0.0
             cgeo[n, CG3_FZ] = 0.0
         n += 1
-    return n, gmin
+    return n, gexact, gmin
 
 
 @njit(cache=True)
@@ -285,7 +294,7 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
             stats[STAT_FULL] += 1
             s, nx, ny, nz, kind, i, j = full_sat(
                 pa, pb, vertex_offsets, axis_offsets, axis_face, dir_offsets, vw, fnw, dirw,
-                pcw, size[pa] + size[pb], tol,
+                pcw, size[pa] + size[pb], STOP_FACTOR * tol,
             )  # fmt: skip
             _store_reference(k, pos, ba, bb, pf, pi, kind, i, j)
         pf[k, PF_S] = s
@@ -319,15 +328,18 @@ def detect_contacts_3d(pairs, n_pairs, pos, geo, world, tables, cfg, pstate, out
             fa, ma, fb, mb, nx, ny, nz, face_joint, fnw, block_material[ba], block_material[bb],
             pair_joint,
         )  # fmt: skip
-        n, gmin = _write_rows(
+        n, gexact, gmin = _write_rows(
             n, pa * n_pieces + pb, npt, pts, pint, order, frame, fa, fb, ba, bb, joint, cint,
             cgeo,
         )  # fmt: skip
         if searched:
             # G₀: −penetration depth when overlapping; when apart, an upper bound of the
-            # distance (every patch gap joins a point of A to a point of B, or to B's face
-            # plane within the snap distance eps of B's face).
-            pf[k, PF_G0] = s if s <= 0.0 else max(s, gmin + eps)
+            # distance: the gap of a point on both features joins a point of A to a point of
+            # B; a snapped point (up to eps outside a feature) is that far from one.
+            if s <= 0.0:
+                pf[k, PF_G0] = s
+            else:
+                pf[k, PF_G0] = max(s, gexact if gexact < 1e299 else gmin + eps)
     return n
 
 

@@ -199,29 +199,27 @@ def support_feature(
 
 
 @njit(cache=True, inline="always")
-def contains(poly, m, qx, qy, eps):
-    """Whether plane point q lies in the projected feature ``poly[:m]`` (within eps, m)."""
-    eps2 = eps * eps
+def outside(poly, m, qx, qy):
+    """How far (m) plane point q lies outside the projected feature ``poly[:m]``: the distance
+    to the vertex or the segment (m = 1, 2), the largest distance beyond a side's line for a
+    polygon (≤ 0 inside)."""
     if m == 1:
-        dx = qx - poly[0, 0]
-        dy = qy - poly[0, 1]
-        return dx * dx + dy * dy <= eps2
+        return math.hypot(qx - poly[0, 0], qy - poly[0, 1])
     if m == 2:
         ex = poly[1, 0] - poly[0, 0]
         ey = poly[1, 1] - poly[0, 1]
         # An edge seen end-on (nearly along n) projects to a point.
         u = ((qx - poly[0, 0]) * ex + (qy - poly[0, 1]) * ey) / max(poly[0, 3] ** 2, 1e-300)
         u = min(max(u, 0.0), 1.0)
-        dx = qx - poly[0, 0] - u * ex
-        dy = qy - poly[0, 1] - u * ey
-        return dx * dx + dy * dy <= eps2
+        return math.hypot(qx - poly[0, 0] - u * ex, qy - poly[0, 1] - u * ey)
+    out = -1e300
     for k in range(m):
         j = k + 1 if k + 1 < m else 0
         ex = poly[j, 0] - poly[k, 0]
         ey = poly[j, 1] - poly[k, 1]
-        if (ex * (qy - poly[k, 1]) - ey * (qx - poly[k, 0])) < -eps * poly[k, 3]:
-            return False
-    return True
+        d = (ey * (qx - poly[k, 0]) - ex * (qy - poly[k, 1])) / max(poly[k, 3], 1e-300)
+        out = max(out, d)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -266,9 +264,11 @@ def _near_point(pts, npt, qx, qy, eps):
 
 
 @njit(cache=True, inline="always")
-def _add(pts, pint, npt, q, h, kind, fa, fb):
-    """Record patch point (q₁, q₂), heights (h_A, h_B), provenance; returns the new count."""
+def _add(pts, pint, npt, q, h, kind, fa, fb, exact):
+    """Record patch point (q₁, q₂), heights (h_A, h_B), provenance, and whether it lies on both
+    features without snapping (``exact``); returns the new count."""
     if npt < pts.shape[0]:
+        pint[npt, 4] = exact
         pts[npt, 0] = q[0]
         pts[npt, 1] = q[1]
         pts[npt, 2] = h[0]
@@ -287,25 +287,25 @@ def clip_features(pa, ia, ma, pb, ib, mb, plane_a, plane_b, eps, pts, pint):
     ``pa, ia`` and ``pb, ib`` are the (poly, pid) of :func:`support_feature`; ``plane_a``,
     ``plane_b`` their face planes (used when m ≥ 3). Writes the points into ``pts``
     (q₁, q₂, h_A, h_B, area share, work) and ``pint`` (provenance P_*, feature of A, feature of
-    B, key). Returns the number of points.
+    B, key, exact: on both features without snapping). Returns the number of points.
     """
     npt = 0
     for k in range(ma):
-        if contains(pb, mb, pa[k, 0], pa[k, 1], eps) and not _near_point(
-            pts, npt, pa[k, 0], pa[k, 1], eps
-        ):
+        out = outside(pb, mb, pa[k, 0], pa[k, 1])
+        if out <= eps and not _near_point(pts, npt, pa[k, 0], pa[k, 1], eps):
             hb = height(pb, mb, pa[k, 0], pa[k, 1], plane_b)
             q = (pa[k, 0], pa[k, 1])
-            npt = _add(pts, pint, npt, q, (pa[k, 2], hb), P_VERTEX_A, ia[k, 0], -1)
+            ex = 1 if out <= 0.0 else 0
+            npt = _add(pts, pint, npt, q, (pa[k, 2], hb), P_VERTEX_A, ia[k, 0], -1, ex)
     # B's vertices in A's projection (also on A's edge: the ends of a parallel-edge overlap,
     # or where A's edge leaves B's face exactly through B's corner).
     for k in range(mb):
-        if contains(pa, ma, pb[k, 0], pb[k, 1], eps) and not _near_point(
-            pts, npt, pb[k, 0], pb[k, 1], eps
-        ):
+        out = outside(pa, ma, pb[k, 0], pb[k, 1])
+        if out <= eps and not _near_point(pts, npt, pb[k, 0], pb[k, 1], eps):
             ha = height(pa, ma, pb[k, 0], pb[k, 1], plane_a)
             q = (pb[k, 0], pb[k, 1])
-            npt = _add(pts, pint, npt, q, (ha, pb[k, 2]), P_VERTEX_B, -1, ib[k, 0])
+            ex = 1 if out <= 0.0 else 0
+            npt = _add(pts, pint, npt, q, (ha, pb[k, 2]), P_VERTEX_B, -1, ib[k, 0], ex)
     na = ma if ma >= 3 else (1 if ma == 2 else 0)
     nb = mb if mb >= 3 else (1 if mb == 2 else 0)
     for i in range(na):
@@ -335,7 +335,7 @@ def clip_features(pa, ia, ma, pb, ib, mb, plane_a, plane_b, eps, pts, pint):
                 continue
             ha = pa[i, 2] + s * (pa[i1, 2] - pa[i, 2])
             hb = pb[j, 2] + t * (pb[j1, 2] - pb[j, 2])
-            npt = _add(pts, pint, npt, (qx, qy), (ha, hb), P_EDGES, ia[i, 1], ib[j, 1])
+            npt = _add(pts, pint, npt, (qx, qy), (ha, hb), P_EDGES, ia[i, 1], ib[j, 1], 1)
     return npt
 
 
@@ -474,5 +474,6 @@ __all__ = [
     "area_shares",
     "clip_features",
     "initial_tangent",
+    "outside",
     "support_feature",
 ]

@@ -26,9 +26,9 @@ block A moves by at most D = |Δt_rel| + θ_rel · R_B (relative translation of 
 A's frame, relative rotation angle, B's radius) since the last full search. The SAT value F
 over the candidates satisfies F ≤ G ≤ G₀ + D, where G₀ bounds G at the last full search: G₀ = F₀
 when the pieces overlapped, and when they were apart G₀ = the smallest gap of the patch points
-found + the snap distance ε of :mod:`rockdem.contact.patch3d` (a patch gap joins a point of A
-to a point of B, or to B's face plane within ε of the face). Hence keeping the last axis
-while
+lying on both features (each joins a point of A to a point of B), or if there are none the
+smallest gap + the snap distance ε of :mod:`rockdem.contact.patch3d` (a snapped point is within
+ε of a feature). Hence keeping the last axis while
 
     s_last(t) ≥ G₀ + D(t) − axis_tol
 
