@@ -85,6 +85,7 @@ METHODS: dict[str, Method] = {
             face_loads=False,
             stages=True,
             strength_reduction=True,
+            solver_class_3d="rockdem.solvers.dem3d.driver:Dem3dSolver",
         ),
         Method(
             "rbsm",

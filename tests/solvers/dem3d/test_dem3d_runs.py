@@ -1,0 +1,107 @@
+"""Dem3dSolver runs on small models: free fall onto a slab, a cube at rest (static overlap),
+the energy ledger, bit-exact checkpoint/restore, refusals, registration."""
+
+import math
+
+import numpy as np
+import pytest
+from model3d import box, model3d
+
+import rockdem
+from rockdem.core import codes
+from rockdem.core.errors import SceneError
+from rockdem.solvers import solver_class
+from rockdem.solvers.dem3d.driver import Dem3dSolver
+
+G = 9.81
+
+
+def _slab_and_cube(gap=0.0, **kw):
+    return [
+        box("slab", (-2, -2, -1), (2, 2, 0), fixed=True),
+        box("cube", (-0.5, -0.5, gap), (0.5, 0.5, 1 + gap), **kw),
+    ]
+
+
+def test_registered_as_the_3d_dem():
+    assert solver_class("dem", 3) is Dem3dSolver
+
+
+def test_free_fall_then_impact_energy_ledger():
+    """A cube 0.05 m above a slab, spinning about z: its centroid follows z0 − ½ g t² to
+    round-off until the first contact; it bounces (no damping), its spinning corners slide
+    (friction dissipation > 0), and the energy ledger closes over the impact: |residual| <
+    1e-3 of the energy released by the fall, m g h (measured 4.2e-4, 2.8e-4 at Δt/2: the
+    contact onset within a step)."""
+    m = model3d(_slab_and_cube(0.05, omega=(0.0, 0.0, 0.4)), duration=0.3)
+    s = Dem3dSolver(m)
+    z0 = s.pos[1, 2]
+    t_hit = math.sqrt(2 * 0.05 / G)
+    t = 0.8 * t_hit
+    assert s.advance(t) == codes.OK
+    assert s.isim[1] == 0  # no contact yet
+    assert abs(s.pos[1, 2] - (z0 - 0.5 * G * t * t)) < 1e-12
+    assert s.advance(0.16) == codes.OK
+    e = s.energy()
+    assert s.pos[1, 2] > 0.53 and s.vmid[1, 2] > 0  # on its way up again
+    assert e["friction_dissipated"] > 0
+    assert abs(e["residual"]) < 1e-3 * 2500 * G * 0.05, e
+
+
+def test_cube_at_rest_has_the_static_overlap():
+    """A cube on a slab, locally damped to rest: the overlap of its base is ρ g V/(kn A) (the
+    four corner sub-contacts share the 1 m² face), to 1e-3 relative; no rotation, no drift."""
+    m = model3d(_slab_and_cube(), duration=0.5, damping={"factor": 0.8})
+    s = Dem3dSolver(m)
+    assert s.advance(0.5) == codes.OK
+    overlap = 0.5 - s.pos[1, 2]  # centroid started at z = 0.5
+    expected = 2500 * G * 1.0 / (1e9 * 1.0)
+    assert abs(overlap - expected) < 1e-3 * expected
+    c = s.contacts()
+    assert len(c["area"]) == 4 and abs(c["area"].sum() - 1.0) < 1e-12
+    np.testing.assert_allclose(s.pos[1, :2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(s.pos[1, 3:], [1, 0, 0, 0], atol=1e-12)
+    assert abs(c["force"][:, 2].sum() - 2500 * G) < 1e-3 * 2500 * G
+
+
+def test_checkpoint_restore_is_bit_exact():
+    """A tumbling cube bouncing on a slab: checkpoint mid-run, restore into a fresh solver,
+    continue; every state array equals the uninterrupted run's bit for bit."""
+    blocks = _slab_and_cube(0.02, omega=(0.7, -0.3, 0.5), velocity=(0.3, 0.1, 0.0))
+    m = model3d(blocks, duration=0.2)
+    a = Dem3dSolver(m)
+    assert a.advance(0.1) == codes.OK
+    ck = a.checkpoint_state()
+    assert a.advance(0.2) == codes.OK
+    b = Dem3dSolver(model3d(blocks, duration=0.2))
+    b.restore_state(ck)
+    assert b.advance(0.2) == codes.OK
+    assert a.steps == b.steps and int(a.isim[1]) > 0
+    for name in ("pos", "vel", "mom", "vmid", "acc"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    nc = int(a.isim[1])
+    assert np.array_equal(a.buf.chist[:nc], b.buf.chist[:nc])
+    cols = a.state_columns()
+    assert list(cols)[:7] == ["x", "y", "z", "qw", "qx", "qy", "qz"] and len(cols) == 13
+
+
+def test_pause_does_not_change_the_result():
+    blocks = _slab_and_cube(0.01, omega=(0.2, 0.1, 0.0))
+    a = Dem3dSolver(model3d(blocks, duration=0.1))
+    b = Dem3dSolver(model3d(blocks, duration=0.1))
+    assert a.advance(0.1) == codes.OK
+    assert b.advance(0.1, pause_step=37) == codes.PAUSED and b.steps == 37
+    assert b.advance(0.1) == codes.OK
+    assert np.array_equal(a.pos, b.pos)
+
+
+def test_refusals():
+    with pytest.raises(SceneError, match="dt"):
+        Dem3dSolver(model3d(_slab_and_cube(0.1), dt=1.0))
+    bl = rockdem.Joint(
+        name="bl", law="bilinear-coulomb", params=dict(kn=1e9, ks=1e9, friction=30.0)
+    )
+    with pytest.raises(SceneError, match="'bl' does not run in 3D"):
+        Dem3dSolver(model3d(_slab_and_cube(0.1), joints=[bl]))
+    with pytest.raises(SceneError, match="overlap"):
+        Dem3dSolver(model3d(_slab_and_cube(-0.01)))
