@@ -29,14 +29,23 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from rockdem.contact.buffers import ContactBuffer
+from rockdem.contact.broadphase3d import find_pairs3d, piece_boxes3d, piece_grid3d
+from rockdem.contact.buffers3d import (
+    ContactBuffer3D,
+    PairBuffer3D,
+    grid_scratch3d,
+    pack_pieces3d,
+    patch_scratch,
+    world_arrays,
+)
+from rockdem.contact.narrowphase3d import AXIS_TOL_FRACTION, carry_pair_state, detect_contacts_3d
+from rockdem.contact.sat3d import world_geometry3d
 from rockdem.core import codes
 from rockdem.core.errors import SceneError
 from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B, CI_JOINT, N_CFLAG, N_CINT
 from rockdem.core.layout3d import CG3_GAP, N_CGEO3, N_CHIST3
 from rockdem.model.model import Model
 from rockdem.solvers.base import Solver
-from rockdem.solvers.dem3d import interim_contacts as IC
 from rockdem.solvers.dem3d import report
 from rockdem.solvers.dem3d import state as S
 from rockdem.solvers.dem3d.coulomb3 import LAWS_3D
@@ -47,27 +56,23 @@ from rockdem.solvers.state_reader import StateReader
 
 CHUNK_SECONDS = 0.2
 STATE_VERSION = 1
-_FIXED_ARRAYS = ("pos", "vel", "mom", "vmid", "ref_pos", "pos0", "sim", "isim", "acc", "cfg")
+_FIXED_ARRAYS = (
+    "pos", "vel", "mom", "vmid", "ref_pos", "pos0", "sim", "isim", "acc", "cfg", "stats",
+)  # fmt: skip
+#: Rows of the pair buffer in a checkpoint (pairs, codes, per-pair state).
+_PAIRS = ("pairs", "codes", "pf", "pi")
 #: Detection tolerance (× the median block radius) when the model gives none (rounding 0).
 DEFAULT_TOLERANCE = 1e-3
 
 
-def contact_buffer3(capacity: int) -> ContactBuffer:
+def contact_buffer3(capacity: int) -> ContactBuffer3D:
     """An empty set of 3D contact arrays (:mod:`rockdem.core.layout3d` widths)."""
-    return ContactBuffer(
-        cint=np.zeros((capacity, N_CINT), np.int64),
-        cgeo=np.zeros((capacity, N_CGEO3)),
-        chist=np.zeros((capacity, N_CHIST3)),
-        cflag=np.zeros((capacity, N_CFLAG), np.int8),
-    )
+    return ContactBuffer3D.empty(capacity)
 
 
-def grown3(buf: ContactBuffer, needed: int, n_valid: int) -> ContactBuffer:
-    """A larger 3D buffer (1.5 × needed) holding a copy of the first ``n_valid`` rows."""
-    new = contact_buffer3(max(int(1.5 * needed) + 16, buf.capacity))
-    for name in ("cint", "cgeo", "chist", "cflag"):
-        getattr(new, name)[:n_valid] = getattr(buf, name)[:n_valid]
-    return new
+def _rows(buf: ContactBuffer3D) -> tuple:
+    """(cint, cgeo, chist, cflag) of a contact buffer, the kernels' contact tuple."""
+    return buf.cint, buf.cgeo, buf.chist, buf.cflag
 
 
 def _where(model: Model, table: str) -> str:
@@ -139,12 +144,25 @@ class Dem3dSolver(Solver):
         )
         # --- contacts --------------------------------------------------------------------
         self.tolerance = model.contact.tolerance or DEFAULT_TOLERANCE * float(np.median(b.radius))
-        n_faces = int(b.face_offsets[-1])
-        self.vworld = np.zeros_like(b.vertices)
-        self.nworld = np.zeros((n_faces, 3))
-        self.dworld = np.zeros(n_faces)
-        self.geo = IC.pack_geometry(b) + (self.nworld,)
-        IC.world_geometry(self.pos, self.geo, self.vworld, self.nworld, self.dworld)
+        c = model.contact
+        self.margin = c.margin
+        self.geo = pack_pieces3d(b)
+        self.world = world_arrays(self.geo)
+        world_geometry3d(self.pos, self.geo, self.world)
+        self.tables = (
+            np.ascontiguousarray(b.material, np.int64),
+            np.ascontiguousarray(model.pair_joint, np.int64),
+        )
+        self.ccfg = np.array([self.tolerance, AXIS_TOL_FRACTION * self.tolerance])
+        self.pad = np.full(b.n_pieces, self.tolerance + 0.5 * self.margin) + b.rounding
+        self.is_large, self.cell = piece_grid3d(self.world[0], self.geo[1], self.pad)
+        self.piece_free = (b.kind == codes.FREE)[b.piece_block]
+        self.boxes = np.zeros((b.n_pieces, 6))
+        self.grid = grid_scratch3d(8 * b.n_pieces + 16)
+        self.pairs = PairBuffer3D.empty(8 * b.n_pieces + 16)
+        self.pairs_alt = PairBuffer3D.empty(8 * b.n_pieces + 16)
+        self.scratch = patch_scratch(self.geo)
+        self.stats = np.zeros(4, np.int64)
         cap = 8 * int(b.vertex_offsets[-1]) + 16
         self.buf = contact_buffer3(cap)
         self.new = contact_buffer3(cap)
@@ -153,6 +171,7 @@ class Dem3dSolver(Solver):
         self.sim[S.S_DT] = self.dt
         self.sim[S.S_DT_PREV] = 0.0  # the first kick is a half kick (velocity Verlet start)
         self.isim = np.zeros(S.N_ISIM, np.int64)
+        self.isim[S.I_REBUILD] = 1
         self.acc = np.zeros(S.N_ACC)
         self.cfg = np.zeros(S.N_CFG)
         if model.gravity is not None:
@@ -160,6 +179,7 @@ class Dem3dSolver(Solver):
             self.cfg[S.C_HAS_GRAVITY] = 1.0
         self.cfg[S.C_DAMPING] = solver.local_damping
         self.cfg[S.C_TOL] = self.tolerance
+        self.cfg[S.C_MARGIN] = self.margin
         self.cfg[S.C_RATIO] = solver.unbalanced_ratio
         self.cfg[S.C_QUASI_STATIC] = 1.0 if solver.mode == "quasi-static" else 0.0
         self.cfg[S.C_OVL_LIMIT] = 0.5
@@ -194,19 +214,55 @@ class Dem3dSolver(Solver):
         mo = m.motion
         self._motion = S.pack_motion(mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative)
         self._undo = S.pack_undo(self.bak, self.mom_bak, self.acc_bak, self.diag)
-        self._geom = (self.geo, self.vworld, self.dworld)
+
+    def _detect(self) -> tuple:
+        """The ``detect`` tuple of :func:`run_chunk3` (the current pair buffer)."""
+        return (
+            self.pairs.pairs, self.geo, self.world, self.tables, self.ccfg, self.pairs.state,
+            self.scratch, self.stats,
+        )  # fmt: skip
+
+    def _rebuild_pairs(self) -> None:
+        """New candidate pairs at the current positions (world geometry up to date), with the
+        per-pair state of the pairs that persist (:func:`carry_pair_state`); the Verlet
+        reference is reset. Runs in Python when a step asks for it (rarely)."""
+        b = self.model.blocks
+        piece_boxes3d(self.world[0], self.geo[1], self.pad, self.boxes)
+        new = self.pairs_alt
+        while True:
+            n = find_pairs3d(
+                self.boxes, b.piece_block, self.piece_free, self.is_large, self.cell, new.pairs,
+                new.codes, self.grid,
+            )  # fmt: skip
+            if n < 0:
+                self.grid = grid_scratch3d(int(1.5 * -n) + 16)
+            elif n > new.capacity:
+                new = PairBuffer3D.empty(int(1.5 * n) + 16)
+            else:
+                break
+        n_old = int(self.isim[S.I_NPAIRS])
+        carry_pair_state(n_old, self.pairs.codes, self.pairs.state, n, new.codes, new.state)
+        # Two pair buffers alternate (the old state is read while the new one is written).
+        self.pairs_alt, self.pairs = self.pairs, new
+        self.isim[S.I_NPAIRS] = n
+        self.ref_pos[:] = self.pos
+        self.isim[S.I_REBUILD] = 0
+        self.isim[S.I_NREBUILDS] += 1
 
     def _detect_now(self) -> int:
         """Detection at the current state into ``self.new`` (checks at the start)."""
+        if self.isim[S.I_REBUILD]:
+            self._rebuild_pairs()
         while True:
-            nc = IC.detect_interim(
-                self.pos, self.geo, self.model.blocks.radius, self.vworld, self.dworld,
-                self.tolerance, self.model.pair_joint, (self.new.cint, self.new.cgeo),
+            nc = detect_contacts_3d(
+                self.pairs.pairs, int(self.isim[S.I_NPAIRS]), self.pos, self.geo, self.world,
+                self.tables, self.ccfg, self.pairs.state, (self.new.cint, self.new.cgeo),
+                self.scratch, self.stats,
             )  # fmt: skip
             if nc <= self.new.capacity:
                 return nc
-            self.new = grown3(self.new, nc, 0)
-            self.buf = grown3(self.buf, nc, 0)
+            self.new = self.new.grown(nc, 0)
+            self.buf = self.buf.grown(nc, 0)
 
     def _check_initial_contacts(self) -> None:
         """Refuse touching blocks without a joint law and overlaps beyond
@@ -279,10 +335,12 @@ class Dem3dSolver(Solver):
             status = self._run_chunk(chunk)
             done = self.steps - step0
             self._remaining -= done
-            if status == codes.CONTACT_OVERFLOW:
+            if status == S.REBUILD_PAIRS:
+                self._rebuild_pairs()
+            elif status == codes.CONTACT_OVERFLOW:
                 needed = int(self.isim[S.I_NEEDED])
-                self.buf = grown3(self.buf, needed, int(self.isim[S.I_NCONT]))
-                self.new = grown3(self.new, needed, 0)
+                self.buf = self.buf.grown(needed, int(self.isim[S.I_NCONT]))
+                self.new = self.new.grown(needed, 0)
             elif status != codes.OK:
                 break
             status = codes.OK
@@ -297,8 +355,8 @@ class Dem3dSolver(Solver):
 
     def _run_chunk(self, n_steps: int) -> int:
         status, swapped = run_chunk3(
-            n_steps, self.cfg, self._state, self._blocks, self._laws, self.buf.arrays(),
-            self.new.arrays(), self._geom, self._undo, self._motion,
+            n_steps, self.cfg, self._state, self._blocks, self._laws, _rows(self.buf),
+            _rows(self.new), self._detect(), self._undo, self._motion,
         )  # fmt: skip
         if swapped:
             self.buf, self.new = self.new, self.buf
@@ -316,6 +374,7 @@ class Dem3dSolver(Solver):
     def checkpoint_state(self) -> dict:
         """Everything the following steps depend on (copies; the valid contact rows only)."""
         nc = int(self.isim[S.I_NCONT])
+        npairs = int(self.isim[S.I_NPAIRS])
         return {
             "state_version": STATE_VERSION,
             "method": self.method,
@@ -328,6 +387,7 @@ class Dem3dSolver(Solver):
             "interval_remaining": int(self._remaining),
             **{name: getattr(self, name).copy() for name in _FIXED_ARRAYS},
             **{name: getattr(self.buf, name)[:nc].copy() for name in self._ROWS},
+            **{f"pair_{name}": getattr(self.pairs, name)[:npairs].copy() for name in _PAIRS},
         }
 
     _ROWS = ("cint", "cgeo", "chist", "cflag")
@@ -348,14 +408,27 @@ class Dem3dSolver(Solver):
             name: reader.array(name, (nc, widths[name]), getattr(self.buf, name).dtype)
             for name in self._ROWS
         }
+        npairs = int(fixed["isim"][S.I_NPAIRS])
+        pair_rows = {
+            name: reader.array(
+                f"pair_{name}", (npairs, *getattr(self.pairs, name).shape[1:]),
+                getattr(self.pairs, name).dtype,
+            )
+            for name in _PAIRS
+        }  # fmt: skip
         for name, a in fixed.items():
             getattr(self, name)[...] = a
+        if npairs > self.pairs.capacity:
+            self.pairs = PairBuffer3D.empty(int(1.5 * npairs) + 16)
+            self.pairs_alt = PairBuffer3D.empty(int(1.5 * npairs) + 16)
+        for name, a in pair_rows.items():
+            getattr(self.pairs, name)[:npairs] = a
         if nc > self.buf.capacity:
-            self.buf = grown3(self.buf, nc, 0)
-            self.new = grown3(self.new, nc, 0)
+            self.buf = self.buf.grown(nc, 0)
+            self.new = self.new.grown(nc, 0)
         for name, a in rows.items():
             getattr(self.buf, name)[:nc] = a
-        IC.world_geometry(self.pos, self.geo, self.vworld, self.nworld, self.dworld)
+        world_geometry3d(self.pos, self.geo, self.world)
         self.dt = reader.scalar("dt")
         self.kinetic0 = reader.scalar("kinetic0")
         self.compute_seconds = reader.scalar("compute_seconds")
@@ -379,4 +452,4 @@ class Dem3dSolver(Solver):
         return np.column_stack([self.pos0, b.orientation])
 
 
-__all__ = ["Dem3dSolver", "contact_buffer3", "grown3"]
+__all__ = ["Dem3dSolver", "contact_buffer3"]

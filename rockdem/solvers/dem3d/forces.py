@@ -4,9 +4,9 @@ Per sub-contact c between blocks A and B (point p, unit normal n from B to A, ga
 A_c, all world):
 
 1. Transport the contact basis (3DEC): t₁ ← t₁ − (t₁·n) n, renormalised (a new contact, or one
-   whose t₁ became parallel to n, starts from :func:`initial_tangent`); t₂ = n × t₁. The stored
-   shear components are kept, so the shear vector turns with the plane and keeps its magnitude.
-   (A spin of the pair about n does not turn the basis.)
+   whose t₁ became parallel to n, starts from ``contact.patch3d.initial_tangent``); t₂ = n × t₁.
+   The stored shear components are kept, so the shear vector turns with the plane and keeps
+   its magnitude. (A spin of the pair about n does not turn the basis.)
 2. Relative velocity of A's material point against B's at p, v_r = (v_A + ω_A × r_A) −
    (v_B + ω_B × r_B) (r = p − centroid; velocities at t − Δt/2, as 2D), and the shear increment
    Δus = (v_r·t₁, v_r·t₂) Δt.
@@ -26,6 +26,7 @@ import math
 
 from numba import njit
 
+from rockdem.contact.patch3d import initial_tangent
 from rockdem.core.codes import FREE
 from rockdem.core.layout import CF_STATE, CH_SN, CH_SV, CH_TS, CI_BLOCK_A, CI_BLOCK_B, CI_JOINT
 from rockdem.core.layout3d import (
@@ -58,27 +59,10 @@ from rockdem.solvers.dem3d.state import (
 
 
 @njit(cache=True, inline="always")
-def initial_tangent(nx, ny, nz):
-    """First tangent t₁ of a new contact with normal n: the world axis least aligned with n
-    (the first of equal ones), projected on the plane and normalised — deterministic and a
-    function of n only."""
-    ax, ay, az = abs(nx), abs(ny), abs(nz)
-    if ax <= ay and ax <= az:
-        ex, ey, ez = 1.0, 0.0, 0.0
-    elif ay <= az:
-        ex, ey, ez = 0.0, 1.0, 0.0
-    else:
-        ex, ey, ez = 0.0, 0.0, 1.0
-    d = ex * nx + ey * ny + ez * nz
-    tx, ty, tz = ex - d * nx, ey - d * ny, ez - d * nz
-    s = 1.0 / math.sqrt(tx * tx + ty * ty + tz * tz)
-    return tx * s, ty * s, tz * s
-
-
-@njit(cache=True, inline="always")
 def transport_basis(chist, c, nx, ny, nz):
     """t₁ of row ``c`` projected on the plane of normal n and renormalised, stored back; a
-    zero t₁ (new contact) or one within 1e-6 of n starts from :func:`initial_tangent`."""
+    zero t₁ (new contact) or one within 1e-6 of n starts from
+    :func:`rockdem.contact.patch3d.initial_tangent`."""
     tx = chist[c, CH3_T1]
     ty = chist[c, CH3_T1 + 1]
     tz = chist[c, CH3_T1 + 2]

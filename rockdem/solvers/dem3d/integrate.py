@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rockdem.core.codes import FIXED, FREE
+from rockdem.core.codes import FREE
 from rockdem.solvers.dem3d.rigid import free_rotor_drift, world_inverse_inertia
 from rockdem.solvers.dem3d.state import (
     A_BOUNDARY,
@@ -220,23 +220,3 @@ def integrate3(state, blocks, cfg, motion):
     acc[A_MAX_UNBAL] = max_unbal
     acc[A_RATIO] = max_unbal / acc[A_MEAN_FORCE] if acc[A_MEAN_FORCE] > 0.0 else np.inf
     return -1
-
-
-@njit(cache=True)
-def needs_rebuild3(pos, ref_pos, radius, kind, half_margin):
-    """True when a block moved more than half the Verlet margin since the last pair rebuild:
-    |Δc| + R · (rotation angle since then) > margin/2, the angle 2 acos|q_ref · q|."""
-    for b in range(pos.shape[0]):
-        if kind[b] == FIXED:
-            continue
-        dx = pos[b, 0] - ref_pos[b, 0]
-        dy = pos[b, 1] - ref_pos[b, 1]
-        dz = pos[b, 2] - ref_pos[b, 2]
-        dot = 0.0
-        for d in range(3, 7):
-            dot += pos[b, d] * ref_pos[b, d]
-        dot = min(abs(dot), 1.0)
-        angle = 2.0 * math.acos(dot)
-        if math.sqrt(dx * dx + dy * dy + dz * dz) + angle * radius[b] > half_margin:
-            return True
-    return False

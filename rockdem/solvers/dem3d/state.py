@@ -24,6 +24,10 @@ from __future__ import annotations
 KE_FACTOR = 10.0
 KE_FLOOR_SPEED = 1e-9
 
+#: Status of run_chunk3 (not a core code: never leaves the driver): the Verlet pair list must
+#: be rebuilt before the next step (the driver rebuilds it and resumes the chunk).
+REBUILD_PAIRS = 100
+
 S_TIME, S_DT, S_DT_PREV = range(3)
 N_SIM = 3
 (

@@ -20,7 +20,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from rockdem.contact.broadphase3d import needs_rebuild3d
 from rockdem.contact.history import carry_history
+from rockdem.contact.narrowphase3d import detect_contacts_3d
+from rockdem.contact.sat3d import world_geometry3d
 from rockdem.core.codes import (
     CONTACT_OVERFLOW,
     EQUILIBRIUM,
@@ -35,7 +38,6 @@ from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.core.layout3d import CG3_GAP
 from rockdem.solvers.dem3d.forces import contact_elastic_energy3, contact_forces3
 from rockdem.solvers.dem3d.integrate import integrate3
-from rockdem.solvers.dem3d.interim_contacts import detect_interim, world_geometry
 from rockdem.solvers.dem3d.state import (
     A_BOUNDARY,
     A_ELASTIC,
@@ -51,10 +53,10 @@ from rockdem.solvers.dem3d.state import (
     C_KE_FACTOR,
     C_KE_FLOOR,
     C_KINETIC0,
+    C_MARGIN,
     C_OVL_LIMIT,
     C_QUASI_STATIC,
     C_RATIO,
-    C_TOL,
     D_LIMIT,
     D_VALUE,
     I_BAD,
@@ -62,8 +64,11 @@ from rockdem.solvers.dem3d.state import (
     I_MAXCONT,
     I_NCONT,
     I_NEEDED,
+    I_NPAIRS,
+    I_REBUILD,
     I_STEP,
     I_UPDATES,
+    REBUILD_PAIRS,
     S_DT,
     S_DT_PREV,
     S_TIME,
@@ -135,7 +140,7 @@ def _fastest(vel, mass, kind):
 
 
 @njit(cache=True)
-def run_chunk3(n_steps, cfg, state, blocks, laws, cur, nxt, geom, undo, motion):
+def run_chunk3(n_steps, cfg, state, blocks, laws, cur, nxt, detect, undo, motion):
     """Run up to ``n_steps`` steps; stop early on an event.
 
     Parameters
@@ -147,15 +152,17 @@ def run_chunk3(n_steps, cfg, state, blocks, laws, cur, nxt, geom, undo, motion):
     cur, nxt : tuple
         (cint, cgeo, chist, cflag) of the current contacts (``isim[I_NCONT]`` rows) and the
         second buffer set the next detection is written to; they swap at every good step.
-    geom : tuple
-        (geo, vworld, dworld): the detection's geometry (:mod:`.interim_contacts`; ``geo``
-        with the world face normals last) and the world vertices and plane offsets, kept at
-        x(t).
+    detect : tuple
+        (pairs, geo, world, tables, ccfg, pstate, scratch, stats): the arguments of
+        :func:`rockdem.contact.narrowphase3d.detect_contacts_3d` (candidate pairs, first
+        ``isim[I_NPAIRS]`` valid, and their per-pair state; ``world`` kept at x(t)).
 
     Returns
     -------
     status : int
-        OK, CONTACT_OVERFLOW (``isim[I_NEEDED]`` rows needed; the state is untouched),
+        OK, REBUILD_PAIRS (the pair list must be rebuilt before the next step: the driver
+        does it in Python, rarely, and resumes), CONTACT_OVERFLOW (``isim[I_NEEDED]`` rows
+        needed; the state is untouched),
         UNSTABLE_NAN, UNSTABLE_OVERLAP, UNSTABLE_ENERGY, NO_LAW (the failing step undone;
         ``isim[I_BAD]``, ``isim[I_BAD2]`` name the block(s), ``diag`` the value and limit),
         EQUILIBRIUM (quasi-static mode).
@@ -164,16 +171,20 @@ def run_chunk3(n_steps, cfg, state, blocks, laws, cur, nxt, geom, undo, motion):
     """
     sim, isim, acc, pos, vel, _mom, _vmid, _frc, _ref, _pos0 = state
     mass, kind, radius, size = blocks[0], blocks[3], blocks[4], blocks[5]
-    pair_joint = laws[0]
-    geo, vworld, dworld = geom
+    pairs, geo, world, tables, ccfg, pstate, scratch, stats = detect
+    half_margin = 0.5 * cfg[C_MARGIN]
     diag = undo[3]
     acc_bak = undo[2]
     swapped = 0
-    tol = cfg[C_TOL]
     for _ in range(n_steps):
+        if isim[I_REBUILD] != 0:
+            return REBUILD_PAIRS, swapped
         cint, _cgeo, chist, cflag = cur
         nint, ngeo, nhist, nflag = nxt
-        nc = detect_interim(pos, geo, radius, vworld, dworld, tol, pair_joint, (nint, ngeo))
+        nc = detect_contacts_3d(
+            pairs, isim[I_NPAIRS], pos, geo, world, tables, ccfg, pstate, (nint, ngeo),
+            scratch, stats,
+        )  # fmt: skip
         if nc > nint.shape[0]:
             isim[I_NEEDED] = nc
             return CONTACT_OVERFLOW, swapped
@@ -221,10 +232,12 @@ def run_chunk3(n_steps, cfg, state, blocks, laws, cur, nxt, geom, undo, motion):
         if nc > isim[I_MAXCONT]:
             isim[I_MAXCONT] = nc
         isim[I_UPDATES] += nc
-        world_geometry(pos, geo, vworld, geo[12], dworld)
+        world_geometry3d(pos, geo, world)
         sim[S_TIME] += sim[S_DT]
         sim[S_DT_PREV] = sim[S_DT]
         isim[I_STEP] += 1
+        if needs_rebuild3d(pos, _ref, radius, kind, half_margin):
+            isim[I_REBUILD] = 1
         if cfg[C_QUASI_STATIC] != 0.0 and isim[I_STEP] > 10 and acc[A_RATIO] < cfg[C_RATIO]:
             return EQUILIBRIUM, swapped
     return OK, swapped

@@ -6,11 +6,12 @@ import math
 import numpy as np
 from helpers3d import FIXED, FREE, Bodies, Rows, coulomb_params
 
+from rockdem.contact.patch3d import initial_tangent
 from rockdem.core.layout import CF_STATE, CH_SN, CH_TS, CH_US
 from rockdem.core.layout3d import CG3_FX, CG3_NX, CH3_T1, CH3_TS2, CH3_US2
 from rockdem.laws.coulomb import STATE_SLIP, STATE_STICK
 from rockdem.solvers.dem3d import state as S
-from rockdem.solvers.dem3d.forces import contact_forces3, initial_tangent
+from rockdem.solvers.dem3d.forces import contact_forces3
 
 
 def _laws(params):
@@ -106,12 +107,3 @@ def test_basis_transport_keeps_shear_magnitude():
     assert abs(force @ n_new - 0.5 * sigma) < 1e-9 * 0.5 * sigma
     shear = force - (force @ n_new) * n_new
     assert abs(np.linalg.norm(shear) - 0.5 * tau0) < 1e-9 * tau0
-
-
-def test_initial_tangent_is_deterministic_unit_and_in_plane():
-    rng = np.random.default_rng(5)
-    for n in rng.normal(size=(50, 3)):
-        n /= np.linalg.norm(n)
-        t = np.array(initial_tangent(*n))
-        assert abs(np.linalg.norm(t) - 1.0) < 1e-14 and abs(t @ n) < 1e-14
-        assert np.array_equal(t, initial_tangent(*n))
