@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from model3d import box, model3d
+from model3d import box, model3d, rotation
 
 import rockdem
 from rockdem.core import codes
@@ -105,3 +105,37 @@ def test_refusals():
         Dem3dSolver(model3d(_slab_and_cube(0.1), joints=[bl]))
     with pytest.raises(SceneError, match="overlap"):
         Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+
+
+def test_oblique_impact_conserves_momentum():
+    """Two tumbling cubes collide off-centre without gravity (no damping, φ = 30°, sliding
+    contacts): total linear momentum Σ m v and angular momentum about the origin
+    Σ c × m v + L (the leapfrog's discrete invariant, c(t) with v, L at t − Δt/2) are kept to
+    1e-12 of their scale through the impact."""
+    turn = rotation((1.0, 2.0, 0.5), 35.0)
+    blocks = [
+        box("a", (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), velocity=(1.0, 0.1, 0.0),
+            omega=(0.5, 1.0, -2.0)),
+        box("b", (0.7, 0.1, -0.4), (1.7, 1.1, 0.6), rot=turn, about=(1.2, 0.6, 0.1),
+            velocity=(-1.0, 0.0, 0.2), omega=(-1.0, 0.3, 0.8)),
+    ]  # fmt: skip
+    s = Dem3dSolver(model3d(blocks, gravity=None, duration=0.4))
+    mass = s.model.blocks.mass
+
+    def momenta():
+        p = (mass[:, None] * s.vel[:, :3]).sum(0)
+        j = (np.cross(s.pos[:, :3], mass[:, None] * s.vel[:, :3]) + s.mom).sum(0)
+        return p, j
+
+    p0, j0 = momenta()
+    touched = 0
+    for t in np.linspace(0.02, 0.4, 20):
+        assert s.advance(t) == codes.OK
+        touched += int(s.isim[1])
+        p, j = momenta()
+        scale = float(np.abs(mass[:, None] * s.vel[:, :3]).max())
+        assert np.abs(p - p0).max() < 1e-12 * scale
+        assert np.abs(j - j0).max() < 1e-12 * (scale * 2.0 + np.abs(s.mom).max())
+    assert touched > 0  # they did collide
+    v_rel = s.vel[0, :3] - s.vel[1, :3]
+    assert v_rel[0] < 0  # and rebounded
