@@ -101,15 +101,40 @@ def coulomb3_update(prm, chist, cflag, c, overlap, du1, du2):
 
 
 @njit(cache=True, inline="always")
-def traction3(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area):
+def traction3(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area, locked):
     """The law call of the 3D contact loop: dissipation (J/m²), NaN for a law the 3D solver
     cannot run yet (the driver refuses those at construction).
 
+    ``locked`` (the settle, :mod:`.start`): a contact that would slip stays elastic,
+    τ = τ_old + ks Δus, with its failed flag and law state put back (no slip, dilation or
+    strength loss; nothing dissipated).
+
     The call site the shared laws will take: ``update_traction(law_id, prm, chist, cflag, c,
     overlap, (du1, du2), dt, area)`` (:mod:`rockdem.laws.dispatch`)."""
+    if locked:
+        t1, t2 = chist[c, CH_TS], chist[c, CH3_TS2]
+        failed = cflag[c, CF_FAILED]
+        s0, s1, s2, s3 = (
+            chist[c, CH_LAW],
+            chist[c, CH_LAW + 1],
+            chist[c, CH_LAW + 2],
+            chist[c, CH_LAW + 3],
+        )
     if law_id == COULOMB_ID:
-        return coulomb3_update(prm, chist, cflag, c, overlap, du1, du2)
-    return math.nan
+        d = coulomb3_update(prm, chist, cflag, c, overlap, du1, du2)
+    else:
+        return math.nan
+    if locked and cflag[c, CF_STATE] == STATE_SLIP:
+        chist[c, CH_TS] = t1 + prm[KS] * du1
+        chist[c, CH3_TS2] = t2 + prm[KS] * du2
+        chist[c, CH_LAW] = s0
+        chist[c, CH_LAW + 1] = s1
+        chist[c, CH_LAW + 2] = s2
+        chist[c, CH_LAW + 3] = s3
+        cflag[c, CF_FAILED] = failed
+        cflag[c, CF_STATE] = STATE_STICK
+        d = 0.0
+    return d
 
 
 #: Law ids :func:`traction3` runs (the driver refuses the others with a SceneError).

@@ -23,6 +23,7 @@ as placed), water, bolts, bonds, staged analyses, the chatter statistics.
 
 from __future__ import annotations
 
+import json
 import math
 import time as wallclock
 from collections.abc import Mapping
@@ -134,6 +135,7 @@ class Dem3dSolver(Solver):
             # L = I_w ω: solve I_w⁻¹ L = ω through the body frame (I_w = R I Rᵀ).
             inv = np.column_stack([world_inverse_inertia(*q, *b.inertia[k], *e) for e in np.eye(3)])
             self.mom[k] = np.linalg.solve(inv, w)
+        self.mom0 = self.mom.copy()
         self.frc = np.zeros((nb, 6))
         self.ref_pos = self.pos.copy()
         self.inv_m = np.where(free, 1.0 / b.mass, 0.0)
@@ -195,6 +197,7 @@ class Dem3dSolver(Solver):
         self._remaining = 0
         self._chunk_steps = 64
         self.compute_seconds = 0.0
+        self.start_info: dict = {"start": "as-placed", "requested": "as-placed"}
         self._pack()
         self._check_initial_contacts()
 
@@ -296,6 +299,16 @@ class Dem3dSolver(Solver):
                 _where(m, f"[[block]] '{b.names[ia]}'"),
             )
 
+    def prepare_start(self) -> dict:
+        """``[solver] start``: settle the blocks at rest in contact to the equilibrium of the
+        placed configuration (:mod:`rockdem.solvers.dem3d.start`); returns the report."""
+        from rockdem.solvers.dem3d.start import prepare_start
+
+        t0 = wallclock.perf_counter()
+        self.start_info = prepare_start(self)
+        self.compute_seconds += wallclock.perf_counter() - t0
+        return self.start_info
+
     # ------------------------------------------------------------------ stepping
     @property
     def time(self) -> float:
@@ -335,12 +348,8 @@ class Dem3dSolver(Solver):
             status = self._run_chunk(chunk)
             done = self.steps - step0
             self._remaining -= done
-            if status == S.REBUILD_PAIRS:
-                self._rebuild_pairs()
-            elif status == codes.CONTACT_OVERFLOW:
-                needed = int(self.isim[S.I_NEEDED])
-                self.buf = self.buf.grown(needed, int(self.isim[S.I_NCONT]))
-                self.new = self.new.grown(needed, 0)
+            if self._grow(status):
+                pass
             elif status != codes.OK:
                 break
             status = codes.OK
@@ -353,9 +362,25 @@ class Dem3dSolver(Solver):
         self.compute_seconds += wallclock.perf_counter() - t_start
         return status
 
-    def _run_chunk(self, n_steps: int) -> int:
+    def _grow(self, status: int) -> bool:
+        """Rebuild the pair list or grow the contact buffers when a chunk asked for it; False
+        when ``status`` is neither."""
+        if status == S.REBUILD_PAIRS:
+            self._rebuild_pairs()
+        elif status == codes.CONTACT_OVERFLOW:
+            needed = int(self.isim[S.I_NEEDED])
+            self.buf = self.buf.grown(needed, int(self.isim[S.I_NCONT]))
+            self.new = self.new.grown(needed, 0)
+        else:
+            return False
+        return True
+
+    def _run_chunk(self, n_steps: int, blocks: tuple | None = None) -> int:
+        """One compiled chunk; ``blocks`` replaces the model's block tuple (the settle holds
+        blocks by giving them the FIXED kind)."""
         status, swapped = run_chunk3(
-            n_steps, self.cfg, self._state, self._blocks, self._laws, _rows(self.buf),
+            n_steps, self.cfg, self._state, self._blocks if blocks is None else blocks,
+            self._laws, _rows(self.buf),
             _rows(self.new), self._detect(), self._undo, self._motion,
         )  # fmt: skip
         if swapped:
@@ -385,6 +410,7 @@ class Dem3dSolver(Solver):
             "compute_seconds": float(self.compute_seconds),
             "interval_target": float(self._target),
             "interval_remaining": int(self._remaining),
+            "start_info": json.dumps(self.start_info),
             **{name: getattr(self, name).copy() for name in _FIXED_ARRAYS},
             **{name: getattr(self.buf, name)[:nc].copy() for name in self._ROWS},
             **{f"pair_{name}": getattr(self.pairs, name)[:npairs].copy() for name in _PAIRS},
@@ -434,6 +460,7 @@ class Dem3dSolver(Solver):
         self.compute_seconds = reader.scalar("compute_seconds")
         self._target = reader.scalar("interval_target")
         self._remaining = int(reader.scalar("interval_remaining"))
+        self.start_info = json.loads(str(reader.scalar("start_info")))
 
     # ------------------------------------------------------------------ reporting
     failure_message = report.failure_message

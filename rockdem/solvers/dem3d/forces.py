@@ -53,6 +53,7 @@ from rockdem.solvers.dem3d.state import (
     A_NCLOSED,
     A_OVL_SIZE_NOW,
     A_VISCOUS,
+    C_LOCK,
     C_NORMAL_DAMPING,
     S_DT,
 )
@@ -135,7 +136,7 @@ def contact_forces3(n, contacts, state, blocks, laws, cfg):
     blocks, laws : tuple
         :func:`~rockdem.solvers.dem3d.state.pack_blocks`, ``pack_laws``.
     cfg : (N_CFG,) float64
-        ``C_NORMAL_DAMPING`` β (0: none).
+        ``C_NORMAL_DAMPING`` β (0: none); ``C_LOCK`` ≠ 0: friction locked (the settle).
 
     Returns
     -------
@@ -149,6 +150,7 @@ def contact_forces3(n, contacts, state, blocks, laws, cfg):
     _pair_joint, joint_law, params = laws
     dt = sim[S_DT]
     beta = cfg[C_NORMAL_DAMPING]
+    locked = cfg[C_LOCK] != 0.0
     frc[:, :] = 0.0
     friction = 0.0
     viscous = 0.0
@@ -175,7 +177,7 @@ def contact_forces3(n, contacts, state, blocks, laws, cfg):
         du1 = (vrx * t1x + vry * t1y + vrz * t1z) * dt
         du2 = (vrx * t2x + vry * t2y + vrz * t2z) * dt
         overlap = -cgeo[c, CG3_GAP]
-        d = traction3(joint_law[j], params[j], chist, cflag, c, overlap, du1, du2, dt, area)
+        d = traction3(joint_law[j], params[j], chist, cflag, c, overlap, du1, du2, dt, area, locked)
         if d != d:
             return -2 - c
         friction += d * area

@@ -147,5 +147,6 @@ def ledger(self) -> dict:
         "contact_updates": int(self.isim[S.I_UPDATES]),
         "max_overlap_to_size": float(self.acc[S.A_MAX_OVL_SIZE]),
         "unbalanced_ratio": float(self.acc[S.A_RATIO]),
-        "start": {"start": "as-placed", "requested": "as-placed"},
+        "pair_rebuilds": int(self.isim[S.I_NREBUILDS]),
+        "start": dict(self.start_info),
     }

@@ -81,8 +81,9 @@ N_DIAG = 2
     C_KE_FACTOR,
     C_KE_FLOOR,
     C_BORN_FAILED0,
-) = range(16)
-N_CFG = 16
+    C_LOCK,
+) = range(17)
+N_CFG = 17
 
 
 def pack_state(sim, isim, acc, pos, vel, mom, vmid, frc, ref_pos, pos0) -> tuple:

@@ -139,3 +139,23 @@ def test_oblique_impact_conserves_momentum():
     assert touched > 0  # they did collide
     v_rel = s.vel[0, :3] - s.vel[1, :3]
     assert v_rel[0] < 0  # and rebounded
+
+
+def test_settle_holds_blocks_in_flight_and_releases():
+    """Equilibrium start with a cube resting on the slab and another in the air: the resting
+    one is settled (its base carries its weight, at rest), the flying one is held, and after the
+    release the clock and the ledger start at zero and the flying cube falls from rest as
+    z0 − ½ g t² to round-off."""
+    blocks = _slab_and_cube() + [box("high", (1.0, 1.0, 2.0), (1.5, 1.5, 2.5))]
+    s = Dem3dSolver(model3d(blocks, duration=0.2))
+    z_high = s.pos[2, 2]
+    info = s.prepare_start()
+    assert info["start"] == "equilibrium" and info["converged"]
+    assert info["settled_blocks"] == 1 and info["held_blocks"] == 1
+    assert s.time == 0.0 and s.steps == 0 and s.pos[2, 2] == z_high
+    c = s.contacts()
+    assert abs(c["force"][:, 2].sum() - 2500 * G) < 1e-4 * 2500 * G
+    assert s.advance(0.2) == codes.OK
+    assert abs(s.pos[2, 2] - (z_high - 0.5 * G * 0.2**2)) < 1e-12
+    assert np.linalg.norm(s.pos[1, :3] - s.pos0[1]) < 1e-8  # the settled cube stays
+    assert abs(s.energy()["relative_residual"]) < 1e-6

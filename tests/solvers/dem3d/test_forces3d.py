@@ -107,3 +107,20 @@ def test_basis_transport_keeps_shear_magnitude():
     assert abs(force @ n_new - 0.5 * sigma) < 1e-9 * 0.5 * sigma
     shear = force - (force @ n_new) * n_new
     assert abs(np.linalg.norm(shear) - 0.5 * tau0) < 1e-9 * tau0
+
+
+def test_locked_friction_stays_elastic():
+    """The settle's friction lock: a contact driven past its strength stays stick with
+    τ = ks us (elastic), keeps its intact flag and dissipates nothing."""
+    v = np.array([0.3, -0.4, 0.0])
+    bodies, rows, params = _sliding_pair(v)
+    bodies.cfg[S.C_LOCK] = 1.0
+    laws = _laws(params)
+    for _ in range(30):
+        contact_forces3(1, rows.arrays(), bodies.state, bodies.blocks, laws, bodies.cfg)
+    assert rows.cflag[0, CF_STATE] == STATE_STICK and rows.cflag[0, 1] == 0
+    assert bodies.acc[S.A_FRICTION] == 0.0
+    us = np.array([rows.chist[0, CH_US], rows.chist[0, CH3_US2]])
+    tau = np.array([rows.chist[0, CH_TS], rows.chist[0, CH3_TS2]])
+    np.testing.assert_allclose(tau, 1e8 * us, rtol=1e-12)
+    assert np.linalg.norm(tau) > math.tan(math.radians(30.0)) * rows.chist[0, CH_SN]
