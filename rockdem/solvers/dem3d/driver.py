@@ -127,6 +127,10 @@ class Dem3dSolver(Solver):
         self.pos[:, 3:] = b.orientation
         self.pos0 = b.centroid.copy()
         self.vel = np.asarray(model.velocity0, float).copy()
+        # Fixed blocks never move; driven blocks translate by their tables and do not rotate.
+        self.vel[b.kind == codes.FIXED] = 0.0
+        self.vel[~free, 3:] = 0.0
+        self.velocity0 = self.vel.copy()
         self.vmid = self.vel.copy()
         self.mom = np.zeros((nb, 3))
         for k in np.nonzero(free)[0]:
@@ -375,13 +379,15 @@ class Dem3dSolver(Solver):
             return False
         return True
 
-    def _run_chunk(self, n_steps: int, blocks: tuple | None = None) -> int:
-        """One compiled chunk; ``blocks`` replaces the model's block tuple (the settle holds
-        blocks by giving them the FIXED kind)."""
+    def _run_chunk(self, n_steps: int, blocks: tuple | None = None, motion=None) -> int:
+        """One compiled chunk; ``blocks`` and ``motion`` replace the model's block tuple and
+        motion tables (the settle holds blocks by giving them the FIXED kind and drives
+        none)."""
         status, swapped = run_chunk3(
             n_steps, self.cfg, self._state, self._blocks if blocks is None else blocks,
             self._laws, _rows(self.buf),
-            _rows(self.new), self._detect(), self._undo, self._motion,
+            _rows(self.new), self._detect(), self._undo,
+            self._motion if motion is None else motion,
         )  # fmt: skip
         if swapped:
             self.buf, self.new = self.new, self.buf

@@ -72,13 +72,17 @@ def _phase(solver, kind, *, steps, damping, lock, normal_damping, ratio, limit):
     solver.sim[S.S_DT_PREV] = 0.0
     blocks = solver._blocks[:3] + (kind,) + solver._blocks[4:]
     moving = kind == codes.FREE
+    no_motion = S.pack_motion(
+        np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((1, 4)),
+        np.zeros((1, 3)),
+    )  # fmt: skip
     start = solver.pos[:, :3].copy()
     step0 = solver.steps
     done = 0
     converged, gave_up = False, None
     try:
         while done < steps:
-            status = solver._run_chunk(min(SETTLE_CHUNK, steps - done), blocks)
+            status = solver._run_chunk(min(SETTLE_CHUNK, steps - done), blocks, no_motion)
             done = solver.steps - step0
             if solver._grow(status):
                 continue
@@ -104,8 +108,8 @@ def _phase(solver, kind, *, steps, damping, lock, normal_damping, ratio, limit):
 def release(solver) -> None:
     """Start the run from the current (settled) state (module docstring, step 4)."""
     s = solver
-    s.vel[:] = s.model.velocity0
-    s.vmid[:] = s.model.velocity0
+    s.vel[:] = s.velocity0
+    s.vmid[:] = s.velocity0
     s.mom[:] = s.mom0
     s.pos0[:] = s.pos[:, :3]
     s.sim[S.S_TIME] = 0.0

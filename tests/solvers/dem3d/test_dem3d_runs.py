@@ -159,3 +159,30 @@ def test_settle_holds_blocks_in_flight_and_releases():
     assert abs(s.pos[2, 2] - (z_high - 0.5 * G * 0.2**2)) < 1e-12
     assert np.linalg.norm(s.pos[1, :3] - s.pos0[1]) < 1e-8  # the settled cube stays
     assert abs(s.energy()["relative_residual"]) < 1e-6
+
+
+def test_driven_plate_drags_a_cube():
+    """A plate driven at 1 m/s along x under a flat block at rest (1 × 1 × 0.25 m, φ = 30°,
+    equilibrium start): the block accelerates at g tan φ until it moves with the plate
+    (t* = 0.1767 s); the plate's boundary work equals the block's kinetic energy plus the
+    friction dissipated (ledger residual < 1e-3 of the work). (A 1 m cube would rock: the
+    friction suddenly applied at its base tips it by twice the static eccentricity
+    μ h/2 = 0.29 m, beyond its half-width, and its front edge lifts.)"""
+    plate = box("plate", (-2, -2, -1), (2, 2, 0), fixed=False)
+    plate["motion"] = (1, [[0.0, 1.0, 0.0, 0.0], [10.0, 1.0, 0.0, 0.0]])
+    cube = box("cube", (-0.5, -0.5, 0), (0.5, 0.5, 0.25))
+    s = Dem3dSolver(model3d([plate, cube], duration=0.3))
+    assert s.prepare_start()["start"] == "equilibrium"
+    a = G * math.tan(math.radians(30.0))
+    assert s.advance(0.1) == codes.OK
+    assert abs(s.vmid[1, 0] / (a * 0.1) - 1.0) < 0.01
+    assert abs(s.vmid[1, 1]) < 1e-9 and abs(s.vmid[0, 0] - 1.0) < 1e-12
+    assert s.advance(0.3) == codes.OK
+    # Stuck on its shear springs, the block rings about the plate's velocity with the amplitude
+    # g tan φ / √(ks A / m) = 4.5e-3 m/s.
+    assert abs(s.vmid[1, 0] - 1.0) < 5e-3
+    e = s.energy()
+    assert abs(e["boundary_work"] - (e["kinetic"] + e["friction_dissipated"] + e["elastic"])) < (
+        1e-3 * e["boundary_work"]
+    )
+    assert abs(e["kinetic"] - 0.5 * 625 * 1.0) < 0.01 * 312.5
