@@ -101,30 +101,26 @@ def coulomb3_update(prm, chist, cflag, c, overlap, du1, du2):
 
 
 @njit(cache=True, inline="always")
-def traction3(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area, locked):
-    """The law call of the 3D contact loop: dissipation (J/m²), NaN for a law the 3D solver
-    cannot run yet (the driver refuses those at construction).
-
-    ``locked`` (the settle, :mod:`.start`): a contact that would slip stays elastic,
-    τ = τ_old + ks Δus, with its failed flag and law state put back (no slip, dilation or
-    strength loss; nothing dissipated).
-
-    The call site the shared laws will take: ``update_traction(law_id, prm, chist, cflag, c,
-    overlap, (du1, du2), dt, area)`` (:mod:`rockdem.laws.dispatch`)."""
-    if locked:
-        t1, t2 = chist[c, CH_TS], chist[c, CH3_TS2]
-        failed = cflag[c, CF_FAILED]
-        s0, s1, s2, s3 = (
-            chist[c, CH_LAW],
-            chist[c, CH_LAW + 1],
-            chist[c, CH_LAW + 2],
-            chist[c, CH_LAW + 3],
-        )
+def _law_update(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area):
+    """The law switch (Coulomb only until the shared laws take a shear vector)."""
     if law_id == COULOMB_ID:
-        d = coulomb3_update(prm, chist, cflag, c, overlap, du1, du2)
-    else:
-        return math.nan
-    if locked and cflag[c, CF_STATE] == STATE_SLIP:
+        return coulomb3_update(prm, chist, cflag, c, overlap, du1, du2)
+    return math.nan
+
+
+@njit(cache=True)
+def _locked_update(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area):
+    """The law update with friction locked (out of line: the settle only)."""
+    t1, t2 = chist[c, CH_TS], chist[c, CH3_TS2]
+    failed = cflag[c, CF_FAILED]
+    s0, s1, s2, s3 = (
+        chist[c, CH_LAW],
+        chist[c, CH_LAW + 1],
+        chist[c, CH_LAW + 2],
+        chist[c, CH_LAW + 3],
+    )
+    d = _law_update(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area)
+    if cflag[c, CF_STATE] == STATE_SLIP:
         chist[c, CH_TS] = t1 + prm[KS] * du1
         chist[c, CH3_TS2] = t2 + prm[KS] * du2
         chist[c, CH_LAW] = s0
@@ -135,6 +131,23 @@ def traction3(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area, locked)
         cflag[c, CF_STATE] = STATE_STICK
         d = 0.0
     return d
+
+
+@njit(cache=True, inline="always")
+def traction3(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area, locked):
+    """The law call of the 3D contact loop: dissipation (J/m²), NaN for a law the 3D solver
+    cannot run yet (the driver refuses those at construction).
+
+    ``locked`` (the settle, :mod:`.start`): a contact that would slip stays elastic,
+    τ = τ_old + ks Δus, with its failed flag and law state put back (no slip, dilation or
+    strength loss; nothing dissipated). Out of line, so that the run's loop does not carry it
+    (measured: inlined, the lock's saves cost 50 of 150 ns per sub-contact).
+
+    The call site the shared laws will take: ``update_traction(law_id, prm, chist, cflag, c,
+    overlap, (du1, du2), dt, area)`` (:mod:`rockdem.laws.dispatch`)."""
+    if locked:
+        return _locked_update(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area)
+    return _law_update(law_id, prm, chist, cflag, c, overlap, du1, du2, dt, area)
 
 
 #: Law ids :func:`traction3` runs (the driver refuses the others with a SceneError).
