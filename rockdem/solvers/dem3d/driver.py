@@ -80,6 +80,40 @@ def _where(model: Model, table: str) -> str:
     return f"{model.scene.source + ': ' if model.scene.source else ''}{table}"
 
 
+def time_step(model: Model) -> tuple[float, float]:
+    """(Δt_crit, Δt) of a run (s): the Gerschgorin bound at the largest kn, ks of the joints
+    (:func:`critical_time_step3`), and ``[solver] dt`` or ``dt_safety`` × Δt_crit.
+
+    Raises
+    ------
+    SceneError
+        A joint law the 3D solver cannot run yet; ``dt`` above Δt_crit.
+    """
+    solver = model.scene.solver
+    for k, law in enumerate(model.joint_law):
+        if int(law) not in LAWS_3D:
+            raise SceneError(
+                f"joint law id {int(law)} of joint '{model.joint_names[k]}' does not run "
+                "in 3D yet; 3D runs the 'coulomb' law",
+                _where(model, f"[[joint]] '{model.joint_names[k]}'"),
+            )
+    kn = float(np.max(model.params[:, 0])) if len(model.params) else 0.0
+    ks = float(np.max(model.params[:, 1])) if len(model.params) else 0.0
+    dt_crit = critical_time_step3(model.blocks, kn, ks)
+    if solver.dt is not None:
+        if solver.dt > dt_crit:
+            raise SceneError(
+                f"key 'dt' = {solver.dt:.4g} s is above the critical time step "
+                f"{dt_crit:.4g} s (kn = {kn:.3g}, ks = {ks:.3g} Pa/m); use a smaller "
+                "dt or omit it",
+                _where(model, "[solver]"),
+            )
+        return dt_crit, solver.dt
+    if math.isfinite(dt_crit):
+        return dt_crit, solver.dt_safety * dt_crit
+    return dt_crit, solver.duration / 100.0  # nothing can vibrate: free flight only
+
+
 class Dem3dSolver(Solver):
     """State and driver of one explicit 3D DEM run.
 
@@ -97,29 +131,7 @@ class Dem3dSolver(Solver):
         b = model.blocks
         solver = model.scene.solver
         nb = b.n_blocks
-        for k, law in enumerate(model.joint_law):
-            if int(law) not in LAWS_3D:
-                raise SceneError(
-                    f"joint law id {int(law)} of joint '{model.joint_names[k]}' does not run "
-                    "in 3D yet; 3D runs the 'coulomb' law",
-                    _where(model, f"[[joint]] '{model.joint_names[k]}'"),
-                )
-        kn = float(np.max(model.params[:, 0])) if len(model.params) else 0.0
-        ks = float(np.max(model.params[:, 1])) if len(model.params) else 0.0
-        self.dt_crit = critical_time_step3(b, kn, ks)
-        if solver.dt is not None:
-            if solver.dt > self.dt_crit:
-                raise SceneError(
-                    f"key 'dt' = {solver.dt:.4g} s is above the critical time step "
-                    f"{self.dt_crit:.4g} s (kn = {kn:.3g}, ks = {ks:.3g} Pa/m); use a smaller "
-                    "dt or omit it",
-                    _where(model, "[solver]"),
-                )
-            self.dt = solver.dt
-        elif math.isfinite(self.dt_crit):
-            self.dt = solver.dt_safety * self.dt_crit
-        else:
-            self.dt = solver.duration / 100.0
+        self.dt_crit, self.dt = time_step(model)
         free = b.kind == codes.FREE
         # --- block state -----------------------------------------------------------------
         self.pos = np.zeros((nb, 7))
