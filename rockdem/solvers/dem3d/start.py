@@ -9,9 +9,10 @@ stick then slips a little in each cycle and creeps (V1 3D: 61–162 mm in 5 s on
 1. free blocks connected through the contacts at t = 0 to a fixed or driven block are settled;
    the other free blocks (in free flight) are held still, and start as placed;
 2. settle: gravity with the joints' friction locked (a contact that would slip stays elastic)
-   and local damping 0.8 until the unbalanced-force ratio is below 1e-5 (or
-   :data:`SETTLE_MAX_STEPS`); given up, and the placed state restored, when a settled block moves
-   more than the detection tolerance (no equilibrium near the placed configuration);
+   and local damping 0.8 until the unbalanced-force ratio is below 1e-5 (or it stalls for
+   :data:`STALL_CHUNKS` chunks, or :data:`SETTLE_MAX_STEPS`); given up, and the placed state
+   restored, when a settled block moves more than the detection tolerance (no equilibrium near
+   the placed configuration);
 3. slip phase: :data:`SLIP_STEPS` steps with the real strength, no local damping, normal contact
    damping 0.5 of critical (a contact locked above its strength drops to it under damping);
 4. release: time, steps and the energy ledger restart at zero, the contacts keep their stresses,
@@ -34,6 +35,11 @@ SETTLE_DAMPING = 0.8
 SETTLE_RATIO = 1e-5
 SETTLE_CHUNK = 100
 SETTLE_MAX_STEPS = 200_000
+#: Chunks without a new lowest unbalanced ratio after which a settle stops as stalled: the ratio
+#: has reached the noise floor of the contacts (measured on a 60-block slope: blocks at rest,
+#: KE ~1e-13 J, the ratio wandering in 4e-5 … 1e-4 from sub-contacts at zero gap switching
+#: on and off).
+STALL_CHUNKS = 50
 SLIP_STEPS = 200
 SLIP_NORMAL_DAMPING = 0.5
 
@@ -63,6 +69,7 @@ def _phase(solver, kind, *, steps, damping, lock, normal_damping, ratio, limit):
     solver.cfg[S.C_DAMPING] = damping
     solver.cfg[S.C_QUASI_STATIC] = 1.0 if ratio is not None else 0.0
     solver.cfg[S.C_RATIO] = ratio or 0.0
+    ratio_target = ratio
     solver.cfg[S.C_LOCK] = 1.0 if lock else 0.0
     solver.cfg[S.C_NORMAL_DAMPING] = normal_damping
     solver.vel[:] = 0.0
@@ -80,6 +87,8 @@ def _phase(solver, kind, *, steps, damping, lock, normal_damping, ratio, limit):
     step0 = solver.steps
     done = 0
     converged, gave_up = False, None
+    best = math.inf
+    since_best = 0
     try:
         while done < steps:
             status = solver._run_chunk(min(SETTLE_CHUNK, steps - done), blocks, no_motion)
@@ -98,6 +107,13 @@ def _phase(solver, kind, *, steps, damping, lock, normal_damping, ratio, limit):
                     f"a block moved {float(moved.max()):.3g} m (more than {limit:.3g} m) with "
                     "friction locked: no equilibrium near the placed configuration"
                 )
+                break
+            now = float(solver.acc[S.A_RATIO])
+            if now < best:
+                best, since_best = now, 0
+            else:
+                since_best += 1
+            if ratio_target is not None and since_best >= STALL_CHUNKS:
                 break
     finally:
         for i, v in saved.items():
@@ -173,7 +189,9 @@ def prepare_start(solver) -> dict:
     info["start"] = "equilibrium"
     if not converged:
         info["note"] = (
-            f"settle stopped at {SETTLE_MAX_STEPS} steps (ratio {SETTLE_RATIO:g} not met)"
+            f"settle stopped after {info['steps'] - SLIP_STEPS} steps at the unbalanced ratio "
+            f"{info['unbalanced_ratio']:.3g} (target {SETTLE_RATIO:g}): it stalled there for "
+            f"{STALL_CHUNKS * SETTLE_CHUNK} steps or reached {SETTLE_MAX_STEPS} steps"
         )
     release(solver)
     return info
