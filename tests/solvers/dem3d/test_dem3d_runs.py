@@ -65,9 +65,10 @@ def test_cube_at_rest_has_the_static_overlap():
 
 
 def test_checkpoint_restore_is_bit_exact():
-    """A tumbling cube bouncing on a slab: checkpoint mid-run, restore into a fresh solver,
-    continue; every state array equals the uninterrupted run's bit for bit."""
-    blocks = _slab_and_cube(0.02, omega=(0.7, -0.3, 0.5), velocity=(0.3, 0.1, 0.0))
+    """A tumbling cube bouncing and sliding on a slab: checkpoint mid-run, restore into a fresh
+    solver, continue (through Verlet pair rebuilds); every state array equals the uninterrupted
+    run's bit for bit."""
+    blocks = _slab_and_cube(0.02, omega=(0.7, -0.3, 0.5), velocity=(3.0, 1.0, 0.0))
     m = model3d(blocks, duration=0.2)
     a = Dem3dSolver(m)
     assert a.advance(0.1) == codes.OK
@@ -76,7 +77,8 @@ def test_checkpoint_restore_is_bit_exact():
     b = Dem3dSolver(model3d(blocks, duration=0.2))
     b.restore_state(ck)
     assert b.advance(0.2) == codes.OK
-    assert a.steps == b.steps and int(a.isim[1]) > 0
+    assert a.steps == b.steps and int(a.isim[5]) > 0  # it touched the slab
+    assert int(a.isim[4]) > int(ck["isim"][4]) > 0  # pair rebuilds before and after the pause
     for name in ("pos", "vel", "mom", "vmid", "acc"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     nc = int(a.isim[1])
