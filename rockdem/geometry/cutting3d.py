@@ -141,6 +141,12 @@ class JointSet3D:
     radius: float | None = None
 
 
+_PROVISIONAL = -(2**40)
+"""While cutting, faces of family k carry ``_PROVISIONAL - k`` (far from every real tag); the
+final tags (joint, or bonded by the centroid of the FINAL face) are set once all cuts are
+done (:func:`resolve_tags`), since later cuts split faces made earlier."""
+
+
 @dataclass
 class _Family:
     """Parallel planes n·x = offsets[k], all tagged ``joint``; finite discs when radius < inf."""
@@ -150,7 +156,11 @@ class _Family:
     joint: int
     radius: float
     centre: np.ndarray  # (3,) disc centre of the plane through it (shifted along n per plane)
-    what: str
+    index: int  # position in the list of families (-1: a virtual family without planes)
+
+    @property
+    def provisional(self) -> int:
+        return _PROVISIONAL - self.index
 
 
 def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
@@ -184,6 +194,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
     if not np.any(side < 0):
         return None, whole
     m = len(v)
+    s_list, side_list = s.tolist(), side.tolist()  # Python scalars: fast in the loops below
     cut: dict[tuple[int, int], int] = {}
     new_points = []
     halves = ([], []), ([], [])  # (faces, tags) of the part below, above
@@ -191,7 +202,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
         lo, hi = [], []
         for k in range(len(f)):
             a, b = f[k], f[k + 1 - len(f)]
-            sa, sb = side[a], side[b]
+            sa, sb = side_list[a], side_list[b]
             if sa <= 0:
                 lo.append(a)
             if sa >= 0:
@@ -200,7 +211,7 @@ def clip_convex_polyhedron(vertices, faces, tags, normal, d, tag, tol):
                 key = (a, b) if a < b else (b, a)
                 c = cut.get(key)
                 if c is None:
-                    lam = s[a] / (s[a] - s[b])
+                    lam = s_list[a] / (s_list[a] - s_list[b])
                     new_points.append(v[a] + lam * (v[b] - v[a]))
                     c = cut[key] = m + len(new_points) - 1
                 lo.append(c)
@@ -274,9 +285,9 @@ def _check_set(js, k: int) -> None:
         raise SceneError(f"sets[{k}]: the point/origin must be 3 finite coordinates, got {point}")
 
 
-def _offsets(js, normal, lo: float, hi: float, tol: float) -> np.ndarray:
-    """Plane offsets t (n·x = t) of a set strictly inside (lo + tol, hi − tol), sorted."""
-    point = np.asarray(js.origin if isinstance(js, JointSet3D) else js.point, np.float64)
+def _offsets(js, normal, point, lo: float, hi: float, tol: float) -> np.ndarray:
+    """Plane offsets t (n·x = t) of a set through ``point`` (3,) strictly inside
+    (lo + tol, hi − tol), sorted."""
     o = float(normal @ point)
     if isinstance(js, JointPlane3D):
         t = np.array([o])
@@ -303,16 +314,17 @@ def _offsets(js, normal, lo: float, hi: float, tol: float) -> np.ndarray:
     return t[keep]
 
 
-def _families(sets, dv: np.ndarray, tol: float) -> list[_Family]:
+def _families(sets, dv: np.ndarray, tol: float, shift: np.ndarray) -> list[_Family]:
+    """The families of planes, in coordinates x − shift (``dv`` is already shifted)."""
     fams = []
     for k, js in enumerate(sets):
         n = joint_plane_normal(js.dip, js.dip_direction)
         lo, hi = _range_along(dv, n)
         point = np.asarray(js.origin if isinstance(js, JointSet3D) else js.point, np.float64)
+        point = point - shift
         radius = math.inf if js.radius is None else float(js.radius)
-        fams.append(
-            _Family(n, _offsets(js, n, lo, hi, tol), int(js.joint), radius, point, f"sets[{k}]")
-        )
+        offsets = _offsets(js, n, point, lo, hi, tol)
+        fams.append(_Family(n, offsets, int(js.joint), radius, point, k))
     return fams
 
 
@@ -328,17 +340,24 @@ def face_tag_on_family(fam: _Family, centroid: np.ndarray) -> int:
 
 def split_by_family(pieces: list, fam: _Family, tol: float) -> list:
     """Cut every piece by the planes of one family (slab by slab, only the planes that cross
-    the piece's extent along the normal); order: pieces in turn, each from low to high."""
+    the piece's extent along the normal); order: pieces in turn, each from low to high. New
+    faces carry the family's provisional tag (:func:`resolve_tags` sets the final one)."""
+    if not pieces or len(fam.offsets) == 0:
+        return list(pieces)
+    # extent of every piece along the normal at once; most pieces meet no plane of the family
+    counts = np.fromiter((len(p[0]) for p in pieces), np.int64, len(pieces))
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    h = np.concatenate([p[0] for p in pieces]) @ fam.normal
+    first = np.searchsorted(fam.offsets, np.minimum.reduceat(h, starts) + tol)
+    stop = np.searchsorted(fam.offsets, np.maximum.reduceat(h, starts) - tol)
     out = []
-    for piece in pieces:
-        lo, hi = _range_along(piece[0], fam.normal)
-        i0, i1 = np.searchsorted(fam.offsets, [lo + tol, hi - tol])
+    for piece, i0, i1 in zip(pieces, first.tolist(), stop.tolist(), strict=True):
+        if i0 >= i1:
+            out.append(piece)
+            continue
         rest = piece
         for t in fam.offsets[i0:i1]:
-            below, above = clip_convex_polyhedron(*rest, fam.normal, float(t), fam.joint, tol)
-            if below is not None and above is not None and not math.isinf(fam.radius):
-                for v, f, tg in (below, above):  # the new face is the last one of each half
-                    tg[-1] = face_tag_on_family(fam, v[f[-1]].mean(axis=0))
+            below, above = clip_convex_polyhedron(*rest, fam.normal, float(t), fam.provisional, tol)
             if below is not None:
                 out.append(below)
             rest = above
@@ -360,10 +379,13 @@ def cut_domain3d(
     """Cut a convex domain into convex blocks by joint sets and joint planes.
 
     The block count is estimated first (:func:`estimate_block_count` of each family's plane
-    count, range / spacing) and the cut refused when it exceeds ``max_blocks``. The first three
-    persistent or finite families with well-separated normals are cut at once by enumerating the
-    cells of their slab indices (:mod:`rockdem.geometry.cutting3d_cells`); any further family is
-    applied piece by piece (:func:`split_by_family`).
+    count: exact for regular sets and planes, range / spacing for scattered sets) and the cut
+    refused with a SceneError giving the estimate when it exceeds ``max_blocks``, before any
+    cutting. The first three families with well-separated normals are cut at once by
+    enumerating the cells of their slab indices (:mod:`rockdem.geometry.cutting3d_cells`); any
+    further family is applied piece by piece (:func:`split_by_family`). Finite joints' tags are
+    resolved at the end from the final faces (:func:`resolve_tags`). The arithmetic runs in
+    coordinates centred on the domain.
 
     Parameters
     ----------
@@ -380,6 +402,7 @@ def cut_domain3d(
     list of PolyhedronGeometry (one convex piece each), sorted by the mean of their vertices
     (z, then y, then x, rounded to 1e-9 × domain size), so names are stable across runs.
     """
+    # lazy: cutting3d_cells builds on this module's clip and family types
     from rockdem.geometry.cutting3d_cells import cut_by_cells, pick_cell_families
 
     dv = np.asarray(domain[0], np.float64)
@@ -404,19 +427,57 @@ def cut_domain3d(
             f"{[round(c) for c in counts]}), more than max_blocks = {max_blocks}: increase "
             "the spacings or max_blocks"
         )
-    fams = _families(sets, dv, tol)
+    # Cut in coordinates centred on the domain (far from the origin, e.g. UTM, the clip's
+    # arithmetic would otherwise lose the digits the block sizes need). The shift is a multiple
+    # of a power of two >= the domain size, so x - shift is exact for the domain's vertices.
+    grid = 2.0 ** math.ceil(math.log2(size))
+    shift = np.round(dv.mean(axis=0) / grid) * grid
+    local = dv - shift
+    fams = _families(sets, local, tol, shift)
     first, rest = pick_cell_families(fams)
     if first:
-        pieces = cut_by_cells((dv, faces, tags), first, tol, size)
+        pieces = cut_by_cells((local, faces, tags), first, tol, size)
     else:
-        pieces = [(dv, faces, tags)]
+        pieces = [(local, faces, tags)]
     for fam in rest:
         pieces = split_by_family(pieces, fam, tol)
+    pieces = [(v + shift, f, t) for v, f, t in resolve_tags(pieces, fams)]
     return _sorted_geometries(pieces, name_prefix, _ORDER_RTOL * size)
 
 
+def resolve_tags(pieces: list, fams: list[_Family]) -> list:
+    """Replace provisional face tags by the final ones: the family's joint, or for a finite
+    joint :func:`face_tag_on_family` of the face's centroid (vectorised over persistent ones)."""
+    if not pieces or not fams:
+        return pieces
+    lens = np.fromiter((len(p[2]) for p in pieces), np.int64, len(pieces))
+    ends = np.cumsum(lens)
+    tags = np.concatenate([p[2] for p in pieces])
+    fam_of = _PROVISIONAL - tags
+    mask = (fam_of >= 0) & (fam_of < len(fams))
+    if not np.any(mask):
+        return pieces
+    joints = np.array([f.joint for f in fams], np.int64)
+    finite = np.array([not math.isinf(f.radius) for f in fams])
+    idx = np.flatnonzero(mask)
+    tags[idx] = joints[fam_of[idx]]
+    piece_of = np.searchsorted(ends, idx, side="right")
+    on_finite = finite[fam_of[idx]]
+    for i, p in zip(idx[on_finite].tolist(), piece_of[on_finite].tolist(), strict=True):
+        v, faces, _ = pieces[p]
+        local = i - (ends[p] - lens[p])
+        tags[i] = face_tag_on_family(fams[fam_of[i]], v[faces[local]].mean(axis=0))
+    split = np.split(tags, ends[:-1])
+    return [(p[0], p[1], t) for p, t in zip(pieces, split, strict=True)]
+
+
 def _sorted_geometries(pieces: list, prefix: str, q: float) -> list[PolyhedronGeometry]:
-    means = np.array([p[0].mean(axis=0) for p in pieces]).reshape(-1, 3)
+    if not pieces:
+        return []
+    counts = np.fromiter((len(p[0]) for p in pieces), np.int64, len(pieces))
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    allv = np.concatenate([p[0] for p in pieces])
+    means = np.add.reduceat(allv, starts, axis=0) / counts[:, None]
     key = np.round(means / q)
     order = np.lexsort((key[:, 0], key[:, 1], key[:, 2]))
     return [PolyhedronGeometry(f"{prefix}{k}", [pieces[i]]) for k, i in enumerate(order.tolist())]

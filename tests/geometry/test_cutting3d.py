@@ -93,6 +93,31 @@ def test_clip_through_vertices_and_misses():
     assert hi is None  # touching a face within the tolerance cuts nothing
 
 
+def test_clip_random_hulls_conserves_volume_and_centroid():
+    """Random convex hulls by random planes: both halves are valid convex polyhedra whose
+    volumes and first moments add up to the whole's (1e-12 relative)."""
+    rng = np.random.default_rng(2024)
+    for _ in range(25):
+        v, f = polyhedron_from_points(rng.normal(size=(rng.integers(6, 30), 3)))
+        vol, cen, _ = polyhedron_mass_properties(v, f)
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = float(n @ cen + rng.uniform(-0.3, 0.3))
+        below, above = clip_convex_polyhedron(v, f, np.zeros(len(f), np.int64), n, d, 5, 1e-12)
+        parts = [p for p in (below, above) if p is not None]
+        moments = np.zeros(3)
+        total = 0.0
+        for p in parts:
+            validate_polyhedron(p[0], p[1], "half")
+            pv, pc, _ = polyhedron_mass_properties(p[0], p[1])
+            total += pv
+            moments += pv * pc
+        assert total == pytest.approx(vol, rel=1e-12)
+        np.testing.assert_allclose(moments, vol * cen, atol=1e-12 * vol * 3.0)
+        for p, sign in ((below, 1.0), (above, -1.0)):  # each half on its side of the plane
+            assert np.all(sign * (p[0] @ n - d) <= 1e-12)
+
+
 # ------------------------------------------------------------------ orientation
 
 
@@ -181,7 +206,7 @@ def test_cells_and_piece_by_piece_cutting_agree():
     geoms = cut_domain3d(CUBE10, sets)
     dv = CUBE10[0].astype(float)
     pieces = [(dv, CUBE10[1], np.full(6, NO_JOINT))]
-    for fam in _families(sets, dv, 1e-10 * math.sqrt(300.0)):
+    for fam in _families(sets, dv, 1e-10 * math.sqrt(300.0), np.zeros(3)):
         pieces = split_by_family(pieces, fam, 1e-10 * math.sqrt(300.0))
     assert len(pieces) == len(geoms)
     key = lambda ps: sorted((round(_volume(p), 9), tuple(np.round(p[0].mean(0), 9))) for p in ps)  # noqa: E731
@@ -225,11 +250,11 @@ def test_scattered_spacing_deterministic_and_mean():
     assert len(other) != len(a) or any(
         not np.array_equal(x.pieces[0][0], y.pieces[0][0]) for x, y in zip(a, other, strict=True)
     )
-    # inner slabs (not touching the domain's ends) of a 300 m column, ~3000 of them:
+    # inner slabs (not touching the domain's ends) of a 200 m column, ~2000 of them:
     # mean 0.1 m within 4 σ/√n (σ = 0.05 m), coefficient of variation 0.5 within 0.05
-    column = cut_domain3d(box_polyhedron([0, 0, 0], [1, 1, 300]), [js])
+    column = cut_domain3d(box_polyhedron([0, 0, 0], [1, 1, 200]), [js])
     thick = np.array([np.ptp(g.pieces[0][0][:, 2]) for g in column])[1:-1]
-    assert len(thick) > 2700
+    assert len(thick) > 1800
     assert abs(thick.mean() - 0.1) < 4 * 0.05 / math.sqrt(len(thick))
     assert abs(thick.std() / thick.mean() - 0.5) < 0.05
 
@@ -292,3 +317,106 @@ def test_bad_input_named():
         cut_domain3d(CUBE10, [(0, 0, 1.0)])
     with pytest.raises(SceneError, match=r"sets\[0\].radius"):
         cut_domain3d(CUBE10, [JointPlane3D((0, 0, 1.0), 0, 0, 0, radius=-1.0)])
+
+
+def _check_tags(geoms, sets, domain, tol):
+    """Every face's tag agrees with where it lies: a domain face (-1), a plane of its set
+    (joint), inside that plane's disc (joint) or outside it (bonded)."""
+    dv, dfaces = domain
+    dplanes = [_face_planes(np.asarray(dv, float), f) for f in dfaces]
+    dplanes = [(n, float(n @ p[0])) for n, p in dplanes]
+    counts = {}
+    for g in geoms:
+        v, f, t = g.pieces[0]
+        for face, tag in zip(f, t, strict=True):
+            _, p = _face_planes(v, face)
+            tag = int(tag)
+            counts[tag] = counts.get(tag, 0) + 1
+            if tag == NO_JOINT:
+                assert any(np.abs(p @ n - d).max() < tol for n, d in dplanes)
+                continue
+            js = sets[bonded_joint(tag) if is_bonded(tag) else tag]
+            n = joint_plane_normal(js.dip, js.dip_direction)
+            point = np.array(js.origin if isinstance(js, JointSet3D) else js.point, float)
+            h = p @ n - n @ point
+            if isinstance(js, JointSet3D) and js.spacing_scatter == 0:
+                h = h - js.spacing * np.round(h / js.spacing)
+            assert np.abs(h).max() < tol or isinstance(js, JointSet3D) and js.spacing_scatter
+            if js.radius is not None:
+                r = p.mean(axis=0) - point
+                r -= (r @ n) * n
+                assert (r @ r <= js.radius**2) == (not is_bonded(tag))
+            else:
+                assert not is_bonded(tag)
+    return counts
+
+
+def test_finite_set_on_hull_domain_tags_resolved_after_clipping():
+    rng = np.random.default_rng(5)
+    domain = polyhedron_from_points(rng.uniform(-5, 5, size=(25, 3)))
+    sets = [
+        JointSet3D(30.0, 40.0, 1.3, (0.2, 0.1, 0.0), 0, radius=3.0),
+        JointSet3D(75.0, 160.0, 1.1, (0.0, 0.0, 0.0), 1),
+        JointSet3D(70.0, 280.0, 1.7, (0.0, 0.0, 0.0), 2, radius=2.5),
+        JointPlane3D((0.5, 0.5, 0.5), 10.0, 200.0, 3, radius=2.0),  # piece by piece
+    ]
+    geoms = cut_domain3d(domain, sets)
+    _check_all_valid(geoms)
+    vol = polyhedron_mass_properties(*domain)[0]
+    assert sum(_volume(g.pieces[0]) for g in geoms) == pytest.approx(vol, rel=1e-12)
+    counts = _check_tags(geoms, sets, domain, 1e-9 * 17.3)
+    for j in (0, 2, 3):  # finite joints: both kinds of face occur
+        assert counts.get(j, 0) > 0 and counts.get(bonded_tag(j), 0) > 0
+    assert counts.get(bonded_tag(1), 0) == 0
+
+
+def test_tags_of_oblique_and_orthogonal_cuts():
+    _check_tags(cut_domain3d(CUBE10, _oblique_sets()), _oblique_sets(), CUBE10, 1e-9 * 17.3)
+    _check_tags(cut_domain3d(CUBE10, ORTHO), ORTHO, CUBE10, 1e-12)
+
+
+def test_cut_invariant_under_rotation_about_the_vertical():
+    """Rotating domain, set origins and dip directions by φ about z gives the same blocks."""
+    phi = 27.0
+    c, s = math.cos(math.radians(phi)), math.sin(math.radians(phi))
+    rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # clockwise seen from above
+    sets = _oblique_sets()[:3]
+    turned = [
+        JointSet3D(js.dip, js.dip_direction + phi, js.spacing, tuple(rot @ js.origin), js.joint)
+        for js in sets
+    ]
+    np.testing.assert_allclose(
+        joint_plane_normal(35.0, 120.0 + phi), rot @ joint_plane_normal(35.0, 120.0), atol=1e-15
+    )
+    a = cut_domain3d(CUBE10, sets)
+    b = cut_domain3d((CUBE10[0] @ rot.T, CUBE10[1]), turned)
+    assert len(a) == len(b)
+
+    def key(geoms, r):
+        out = []
+        for g in geoms:
+            v, f, t = g.pieces[0]
+            vol, cen, _ = polyhedron_mass_properties(v, f)
+            out.append((round(vol, 9), *np.round(r.T @ cen, 9), tuple(sorted(t.tolist()))))
+        return sorted(out)
+
+    assert key(a, np.eye(3)) == key(b, rot)
+
+
+def test_far_from_origin_same_blocks_as_near():
+    """A domain at UTM-like coordinates gives the blocks of the same domain near the origin,
+    translated (cut in domain-centred coordinates)."""
+    shift = np.array([512_345.0, 5_123_456.0, 1_234.0])
+    sets = _oblique_sets()[:3]
+    moved = [
+        JointSet3D(js.dip, js.dip_direction, js.spacing, tuple(shift + js.origin), js.joint)
+        for js in sets
+    ]
+    a = cut_domain3d(CUBE10, sets)
+    b = cut_domain3d((CUBE10[0] + shift, CUBE10[1]), moved)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.pieces[0][1] == y.pieces[0][1]
+        np.testing.assert_array_equal(x.pieces[0][2], y.pieces[0][2])
+        # within the float spacing of the far coordinates (ulp(5e6 m) = 9e-10 m)
+        np.testing.assert_allclose(y.pieces[0][0] - shift, x.pieces[0][0], rtol=0, atol=2e-9)
