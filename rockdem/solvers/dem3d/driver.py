@@ -49,7 +49,6 @@ from rockdem.model.model import Model
 from rockdem.solvers.base import Solver
 from rockdem.solvers.dem3d import report
 from rockdem.solvers.dem3d import state as S
-from rockdem.solvers.dem3d.coulomb3 import LAWS_3D
 from rockdem.solvers.dem3d.rigid import world_inverse_inertia
 from rockdem.solvers.dem3d.step import run_chunk3
 from rockdem.solvers.dem3d.timestep import critical_time_step3
@@ -87,16 +86,9 @@ def time_step(model: Model) -> tuple[float, float]:
     Raises
     ------
     SceneError
-        A joint law the 3D solver cannot run yet; ``dt`` above Δt_crit.
+        ``dt`` above Δt_crit.
     """
     solver = model.scene.solver
-    for k, law in enumerate(model.joint_law):
-        if int(law) not in LAWS_3D:
-            raise SceneError(
-                f"joint law id {int(law)} of joint '{model.joint_names[k]}' does not run "
-                "in 3D yet; 3D runs the 'coulomb' law",
-                _where(model, f"[[joint]] '{model.joint_names[k]}'"),
-            )
     kn = float(np.max(model.params[:, 0])) if len(model.params) else 0.0
     ks = float(np.max(model.params[:, 1])) if len(model.params) else 0.0
     dt_crit = critical_time_step3(model.blocks, kn, ks)
@@ -120,7 +112,7 @@ class Dem3dSolver(Solver):
     Raises
     ------
     SceneError
-        A joint law the 3D solver cannot run yet, an explicit dt above the critical step,
+        An explicit dt above the critical step,
         blocks overlapping at the start, blocks touching without a joint law.
     """
 

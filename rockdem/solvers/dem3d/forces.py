@@ -10,7 +10,8 @@ A_c, all world):
 2. Relative velocity of A's material point against B's at p, v_r = (v_A + ω_A × r_A) −
    (v_B + ω_B × r_B) (r = p − centroid; velocities at t − Δt/2, as 2D), and the shear increment
    Δus = (v_r·t₁, v_r·t₂) Δt.
-3. The law (:func:`rockdem.solvers.dem3d.coulomb3.traction3`): σn from kn·(−gap), τ = (τ₁, τ₂).
+3. The law (:func:`rockdem.solvers.dem3d.traction.traction3`, every shared law with
+   ``dus = (du1, du2)``): σn from kn·(−gap), τ = (τ₁, τ₂).
 4. Force on A: F = A_c (σn n − τ₁ t₁ − τ₂ t₂) (the 2D sign: τ is the spring stress of the
    displacement of A relative to B, the force on A resists it); B gets −F; moments r × F about
    each centroid. Normal contact damping (fraction β of critical, ``cfg[C_NORMAL_DAMPING]``)
@@ -45,7 +46,6 @@ from rockdem.core.layout3d import (
     CH3_TS2,
 )
 from rockdem.laws.dispatch import elastic_energy_density
-from rockdem.solvers.dem3d.coulomb3 import traction3
 from rockdem.solvers.dem3d.state import (
     A_FRICTION,
     A_MAX_OVL_SIZE,
@@ -57,6 +57,7 @@ from rockdem.solvers.dem3d.state import (
     C_NORMAL_DAMPING,
     S_DT,
 )
+from rockdem.solvers.dem3d.traction import traction3
 
 
 @njit(cache=True, inline="always")

@@ -100,13 +100,26 @@ def test_pause_does_not_change_the_result():
 def test_refusals():
     with pytest.raises(SceneError, match="dt"):
         Dem3dSolver(model3d(_slab_and_cube(0.1), dt=1.0))
+    with pytest.raises(SceneError, match="overlap"):
+        Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+
+
+def test_shared_laws_run_in_3d():
+    """The shared laws take the 3D shear vector (laws/shear.py): a bilinear Coulomb joint with
+    one line (no transition) is the Coulomb joint — a cube spinning and sliding on the slab
+    follows the same path to 1e-12 m."""
+    blocks = _slab_and_cube(0.0, omega=(0.0, 0.0, 2.0), velocity=(1.0, 0.5, 0.0))
     bl = rockdem.Joint(
         name="bl", law="bilinear-coulomb", params=dict(kn=1e9, ks=1e9, friction=30.0)
     )
-    with pytest.raises(SceneError, match="'bl' does not run in 3D"):
-        Dem3dSolver(model3d(_slab_and_cube(0.1), joints=[bl]))
-    with pytest.raises(SceneError, match="overlap"):
-        Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+    runs = []
+    for joints in (None, [bl]):
+        s = Dem3dSolver(model3d(blocks, joints=joints, duration=0.2))
+        assert s.advance(0.2) == codes.OK
+        runs.append(s)
+    a, b = runs
+    assert np.abs(a.pos - b.pos).max() < 1e-12
+    assert np.linalg.norm(a.pos[1, :2]) > 0.05 and a.energy()["friction_dissipated"] > 0
 
 
 def test_oblique_impact_conserves_momentum():
