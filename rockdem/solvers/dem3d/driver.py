@@ -17,8 +17,11 @@ Checkpoints: :meth:`checkpoint_state` returns every array the next steps depend 
 :meth:`restore_state` puts it into a solver built from the same model and the continued run is
 bit-for-bit the uninterrupted one.
 
-Not in this first version (2D has them): the settle to equilibrium at the start (3D runs start
-as placed), water, bolts, bonds, staged analyses, the chatter statistics.
+Start: :meth:`prepare_start` settles blocks at rest to equilibrium (``[solver] start``,
+:mod:`rockdem.solvers.dem3d.start`), as 2D.
+
+Not in this first version (2D has them): water, bolts, bonds, staged analyses, the chatter
+statistics, face contacts sharing a spring bed, the overlap / contact-length indicator.
 """
 
 from __future__ import annotations
