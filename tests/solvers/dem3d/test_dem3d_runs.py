@@ -201,3 +201,18 @@ def test_driven_plate_drags_a_cube():
         1e-3 * e["boundary_work"]
     )
     assert abs(e["kinetic"] - 0.5 * 625 * 1.0) < 0.01 * 312.5
+
+
+def test_settle_stops_when_the_ratio_stalls(monkeypatch):
+    """An unreachable settle target (ratio 1e-30, below round-off): the settle stops once the
+    ratio has not improved for STALL_CHUNKS chunks, long before SETTLE_MAX_STEPS, says so, and
+    the run starts from the settled state."""
+    from rockdem.solvers.dem3d import start as ST
+
+    monkeypatch.setattr(ST, "SETTLE_RATIO", 1e-30)
+    monkeypatch.setattr(ST, "STALL_CHUNKS", 5)
+    s = Dem3dSolver(model3d(_slab_and_cube(), duration=0.1))
+    info = s.prepare_start()
+    assert info["start"] == "equilibrium" and not info["converged"]
+    assert info["steps"] < 0.1 * ST.SETTLE_MAX_STEPS and "stalled" in info["note"]
+    assert abs(s.contacts()["force"][:, 2].sum() - 2500 * G) < 1e-6 * 2500 * G
