@@ -1,0 +1,15 @@
+"""Probabilistic slope stability: ensembles of realisations of a scene on Dask (issue 16).
+
+A scene value given as a distribution (rockdem.ensemble.distributions) is sampled member by
+member from one master seed (rockdem.ensemble.sampling); each member is a limit-equilibrium,
+``fos`` or ``run`` job (rockdem.ensemble.jobs) on a Dask LocalCluster or a remote scheduler
+(rockdem.ensemble.cluster); results are stored batch by batch as they finish
+(rockdem.ensemble.members) and gathered into PoF, FS distribution, reliability index and
+sensitivities (rockdem.ensemble.gather), with figures (rockdem.ensemble.figures).
+docs/ensembles.md.
+"""
+
+from rockdem.ensemble.distributions import EnsembleError
+from rockdem.ensemble.driver import EnsembleResult, ensemble
+
+__all__ = ["EnsembleError", "EnsembleResult", "ensemble"]
