@@ -80,6 +80,15 @@ def factor_of_safety(scene, joints=None, solver=None, tolerance=None, out=None, 
     return _fos(scene, joints=joints, solver=solver, tolerance=tolerance, out=out, **kw)
 
 
+def ensemble(scene, samples=None, *, out, **kw):
+    """Ensemble of realisations of ``scene`` on Dask (probability of failure); see
+    :func:`rockdem.ensemble.driver.ensemble` (returns a
+    :class:`rockdem.ensemble.driver.EnsembleResult`)."""
+    from rockdem.ensemble.driver import ensemble as _ensemble
+
+    return _ensemble(scene, samples, out=out, **kw)
+
+
 __all__ = [
     "Block",
     "Bolt",
@@ -101,6 +110,7 @@ __all__ = [
     "Stage",
     "UnstableRunError",
     "Water",
+    "ensemble",
     "factor_of_safety",
     "load_scene",
     "run",

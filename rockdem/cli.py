@@ -98,7 +98,11 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
     v.add_argument("--only", nargs="+", metavar="NAME", help="run only these suites (see --list)")
     v.add_argument("--list", action="store_true", help="list the suites and exit")
-    p.subcommand_parsers = {"run": r, "fos": f, "validate": v}  # for errors after parsing
+    from rockdem.ensemble.command import add_parser as add_ensemble_parser
+
+    e = add_ensemble_parser(sub)
+    # for errors after parsing
+    p.subcommand_parsers = {"run": r, "fos": f, "validate": v, "ensemble": e}
     return p
 
 
@@ -216,6 +220,10 @@ def _main(args) -> int:
         return 2
     if args.command == "fos":
         return _fos(args)
+    if args.command == "ensemble":
+        from rockdem.ensemble.command import main as ensemble_main
+
+        return ensemble_main(args)
     if args.command == "validate":
         from rockdem.validate import main as validate_main
 

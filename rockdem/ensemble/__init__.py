@@ -9,7 +9,18 @@ sensitivities (rockdem.ensemble.gather), with figures (rockdem.ensemble.figures)
 docs/ensembles.md.
 """
 
-from rockdem.ensemble.distributions import EnsembleError
-from rockdem.ensemble.driver import EnsembleResult, ensemble
-
 __all__ = ["EnsembleError", "EnsembleResult", "ensemble"]
+
+
+def __getattr__(name):
+    # Lazy: the CLI imports rockdem.ensemble.command to build its parser, and `rockdem run`
+    # should not pay for scipy.stats and the driver.
+    if name == "EnsembleError":
+        from rockdem.ensemble.distributions import EnsembleError
+
+        return EnsembleError
+    if name in ("EnsembleResult", "ensemble"):
+        from rockdem.ensemble import driver
+
+        return getattr(driver, name)
+    raise AttributeError(f"module 'rockdem.ensemble' has no attribute {name!r}")
