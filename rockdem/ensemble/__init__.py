@@ -9,7 +9,24 @@ sensitivities (rockdem.ensemble.gather), with figures (rockdem.ensemble.figures)
 docs/ensembles.md.
 """
 
+import sys
+import types
+
 __all__ = ["EnsembleError", "EnsembleResult", "ensemble"]
+
+
+class _CallablePackage(types.ModuleType):
+    """``rockdem.ensemble(...)`` stays the API function after this package is imported: the
+    import system sets the attribute ``rockdem.ensemble`` to the package, which would
+    otherwise shadow the function of rockdem/__init__.py."""
+
+    def __call__(self, scene, samples=None, *, out, **kw):
+        from rockdem.ensemble.driver import ensemble
+
+        return ensemble(scene, samples, out=out, **kw)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
 
 
 def __getattr__(name):

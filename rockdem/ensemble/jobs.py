@@ -43,21 +43,25 @@ METHODS = ("le", "fos", "run")
 _LE = ("planar", "wedge", "toppling")
 
 
-def _resolve(value, data: dict):
-    """Key-path strings of an ``[ensemble.le]`` value replaced by the member's scene values."""
+def _resolve(value, values: dict, template: dict):
+    """Key-path strings of an ``[ensemble.le]`` value replaced by the member's values (its
+    sampled ``values`` by path, else the fixed value of the scene ``template``)."""
     if isinstance(value, str):
-        return get_path(data, value)
+        return values[value] if value in values else get_path(template, value)
     if isinstance(value, list):
-        return [_resolve(v, data) for v in value]
+        return [_resolve(v, values, template) for v in value]
     return value
 
 
-def le_factor(le: dict, data: dict) -> tuple[float, str]:
-    """(FS, note) of one member by limit equilibrium (module docstring); note is "" or says
-    why the formula is outside its validity."""
+def le_factor(le: dict, values: dict, template: dict) -> tuple[float, str]:
+    """(FS, note) of one member by limit equilibrium (module docstring) from its sampled
+    ``values`` ({key path: value}) and the scene ``template``; note is "" or says why the
+    formula is outside its validity."""
     from rockdem.analysis import planar, stepped_base, toppling, wedge
 
-    kw = {k: _resolve(v, data) for k, v in le.items() if k != "analysis"}
+    kw = {k: _resolve(v, values, template) for k, v in le.items() if k != "analysis"}
+    # An [ensemble.le] value that is itself a distribution was sampled under its own path.
+    kw.update({p.rsplit(".", 1)[1]: v for p, v in values.items() if p.startswith("ensemble.le.")})
     kind = le.get("analysis")
     if kind == "planar":
         r = planar.plane_failure(**kw)
@@ -88,13 +92,13 @@ def _scene(data: dict, source):
     return scene_from_dict(plain, source)
 
 
-def _one(spec: dict, data: dict) -> dict:
+def _one(spec: dict, sampler, row) -> dict:
     """The result fields of one member (may raise)."""
     method = spec["method"]
     if method == "le":
-        fs, note = le_factor(spec["le"], data)
+        fs, note = le_factor(spec["le"], sampler.member_values(row), sampler.template)
         return {"fs": fs, "runout": None, "reason": note}
-    scene = _scene(data, spec.get("source"))
+    scene = _scene(sampler.member_scene(row), spec.get("source"))
     if method == "fos":
         from rockdem.fos import factor_of_safety
 
@@ -139,7 +143,7 @@ def run_members(sampler, spec: dict, members, rows) -> list[dict]:
         t0 = time.perf_counter()
         rec = {"member": int(k), "status": "ok", "fs": None, "runout": None, "reason": ""}
         try:
-            rec.update(_one(spec, sampler.member_scene(row)))
+            rec.update(_one(spec, sampler, row))
         except RockdemError as err:
             rec.update(status="error", reason=f"{type(err).__name__}: {err}")
         except Exception as err:  # noqa: BLE001 — a member must never be dropped silently

@@ -212,16 +212,20 @@ class Sampler:
             cols.append(v if v.ndim == 2 else v[:, None])
         return np.hstack(cols) if cols else np.zeros((len(members), 0))
 
-    def member_scene(self, row: np.ndarray) -> dict:
-        """The plain scene dictionary of one member (its input values, ``row``, substituted)."""
-        data = copy.deepcopy(self.template)
+    def member_values(self, row: np.ndarray) -> dict:
+        """{key path: value} of one member's inputs ``row`` and of the ``{ref}`` ties."""
         values, c = {}, 0
         for d in self.inputs:
             both = d.kind == "fisher" and d.params.get("give") == "both"
-            v = [float(row[c]), float(row[c + 1])] if both else float(row[c])
+            values[d.where] = [float(row[c]), float(row[c + 1])] if both else float(row[c])
             c += 2 if both else 1
-            values[d.where] = v
-            set_path(data, d.where, v)
         for path, target in self.refs:
-            set_path(data, path, values[target])
+            values[path] = values[target]
+        return values
+
+    def member_scene(self, row: np.ndarray) -> dict:
+        """The plain scene dictionary of one member (its input values, ``row``, substituted)."""
+        data = copy.deepcopy(self.template)
+        for path, v in self.member_values(row).items():
+            set_path(data, path, v)
         return data
