@@ -96,16 +96,13 @@ def test_kill_and_rerun_gives_identical_members(client, tmp_path):
     ref = tmp_path / "ref"
     rockdem.ensemble(CASE, n, out=ref, client=client, batch=batch, progress=False, figures=False)
     out = tmp_path / "killed"
-    cmd = [PY, "-c", f"import sys; sys.path.insert(0, {str(ROOT)!r}); from rockdem.cli import "
-           f"main; from rockdem.ensemble import driver; main(['ensemble', {str(CASE)!r}, "
-           f"'--samples', '{n}', '--workers', '1', '--out', {str(out)!r}, '--no-progress'])"]  # fmt: skip
-    # the kill lands mid-run: batches of 10 LE members; the env makes the job slow enough
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    (out).mkdir()
-    # batch size comes from the [ensemble] table here: write a copy with batch = 10
+    # the same ensemble, batch size from the [ensemble] table (10 LE members a batch), run by
+    # the CLI in its own session so that the kill takes its LocalCluster workers too
     case = tmp_path / "case.toml"
     case.write_text(CASE.read_text().replace("[ensemble]\n", f"[ensemble]\nbatch = {batch}\n"))
-    cmd[-1] = cmd[-1].replace(repr(str(CASE)), repr(str(case)))
+    argv = ["ensemble", str(case), "--samples", str(n), "--workers", "1", "--out", str(out)]
+    cmd = [PY, "-c", f"from rockdem.cli import main; main({argv!r})"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
