@@ -29,6 +29,7 @@ any other exception too (with its type), so that no member is ever dropped.
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -135,12 +136,13 @@ def run_members(sampler, spec: dict, members, rows) -> list[dict]:
     -------
     list of dict
         member, status (``"ok"`` or ``"error"``), fs, runout, failed (FS < 1, or runout >
-        runout_limit for ``run``; None when undefined), reason, wall_s.
+        runout_limit for ``run``; None when undefined), reason, and (batch files only, not
+        members.csv) wall_s, cpu_s and the worker's pid.
     """
     out = []
     limit = spec.get("runout_limit")
     for k, row in zip(members, np.asarray(rows, dtype=np.float64), strict=True):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         rec = {"member": int(k), "status": "ok", "fs": None, "runout": None, "reason": ""}
         try:
             rec.update(_one(spec, sampler, row))
@@ -157,5 +159,7 @@ def run_members(sampler, spec: dict, members, rows) -> list[dict]:
         else:
             rec["failed"] = None if limit is None or runout is None else bool(runout > limit)
         rec["wall_s"] = time.perf_counter() - t0
+        rec["cpu_s"] = time.process_time() - c0
+        rec["pid"] = os.getpid()  # which worker (batch files only, not members.csv)
         out.append(rec)
     return out
