@@ -73,4 +73,6 @@ def main(args) -> int:
                   f"{s.get('reliability_index', float('nan')):.3g}")  # fmt: skip
         print(f"  outputs in {r.out}/ ({r.timing['members_run']} members run, "
               f"{r.timing['members_skipped']} already finished)")  # fmt: skip
+    for b, why in r.timing["batch_errors"].items():
+        print(f"error: batch {b} did not run: {why} (rerun to retry)", file=sys.stderr)
     return 1 if s["n_missing"] else 0

@@ -188,7 +188,7 @@ def ensemble(
     inputs = sampler.sample(np.arange(n), n)
     t0 = time.perf_counter()
     todo = sorted(set(range(nb)) - folder.done(nb))
-    info = {"workers": None, "scheduler": scheduler or "LocalCluster"}
+    info = {"workers": None, "scheduler": scheduler or "LocalCluster", "batch_errors": {}}
     if todo:
         _compute(folder, sampler, job, inputs, s["batch"], todo, info, progress, client, scheduler,
                  workers)  # fmt: skip
@@ -243,6 +243,12 @@ def _compute(folder, sampler, job, inputs, bsize, todo, info, progress, client, 
         with tqdm(total=total, unit="member", disable=not _show_progress(progress)) as bar:
             try:
                 for f in as_completed(futures):
+                    if f.status != "finished":
+                        # The task itself failed (a worker died, a member outside run_members'
+                        # guard): no file, so a rerun retries it; the members count as missing.
+                        err = f.exception()
+                        info["batch_errors"][str(futures[f])] = f"{type(err).__name__}: {err}"
+                        continue
                     records = f.result()
                     folder.write_batch(futures[f], records)
                     bar.update(len(records))

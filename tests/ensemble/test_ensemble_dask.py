@@ -228,3 +228,16 @@ def test_separate_process_scheduler_and_worker(tmp_path):
                 p.wait(20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_fos_members_match_their_le_members(client, tmp_path):
+    """DEM strength-reduction members of the planar case: each member's FS within 2 % of
+    Hoek & Bray's for its own sampled φ and c (the ± 2 % of tests/fos/test_fos_cases.py);
+    member k has the same inputs as LE member k."""
+    n = 3
+    r = rockdem.ensemble(CASE, n, method="fos", out=tmp_path / "fos", client=client)
+    assert r.summary["n_ok"] == n, [m["reason"] for m in r.records]
+    fs = np.array([m["fs"] for m in r.records])
+    le = rockdem.ensemble(CASE, 50, out=tmp_path / "le", client=client, figures=False)
+    assert np.array_equal(le.inputs[:n], r.inputs)
+    assert np.allclose(fs, [m["fs"] for m in le.records[:n]], rtol=0.02, atol=0)
