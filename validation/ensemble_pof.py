@@ -89,6 +89,9 @@ def fos_rows(client, n: int, le: dict, out: Path) -> bool:
     print(f"DEM fos members: N = {n}, ok {s['n_ok']}, errors {s['n_error']}, failed "
           f"{s['n_failed']}, PoF = {s['pof']} (95 %: {lo:.4f} … {hi:.4f}); LE PoF "
           f"{le['pof']:.5f} -> {'PASS' if ok else 'FAIL'}")  # fmt: skip
+    same = int(np.sum((fs_dem < 1) == (fs_le < 1)))
+    print(f"  the same {n} members by LE: PoF = {np.mean(fs_le < 1):.4f}; classified alike "
+          f"(FS < 1 or not) by both: {same} of {n}")  # fmt: skip
     print(f"  |FS_dem − FS_le| / FS_le: mean {np.nanmean(dev):.4f}, max {np.nanmax(dev):.4f}; "
           f"{r.timing['members_per_minute']:.2f} members/minute on 2 workers")  # fmt: skip
     return ok

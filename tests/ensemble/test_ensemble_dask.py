@@ -241,3 +241,21 @@ def test_fos_members_match_their_le_members(client, tmp_path):
     le = rockdem.ensemble(CASE, 50, out=tmp_path / "le", client=client, figures=False)
     assert np.array_equal(le.inputs[:n], r.inputs)
     assert np.allclose(fs, [m["fs"] for m in le.records[:n]], rtol=0.02, atol=0)
+
+
+def test_cli_errors_are_one_clear_message(tmp_path, capsys):
+    plain = str(ROOT / "cases" / "v2_planar_slide.toml")
+    assert cli_main(["ensemble", plain, "--samples", "1", "--out", str(tmp_path / "a")]) == 2
+    assert "needs an [ensemble.le] table" in capsys.readouterr().err
+    assert cli_main(["ensemble", plain, "--fos", "--samples", "1", "--out", str(tmp_path)]) == 2
+    assert "no distribution in the scene" in capsys.readouterr().err
+    assert cli_main(["ensemble", str(CASE), "--samples", "0", "--out", str(tmp_path / "b")]) == 2
+    assert "samples = 0" in capsys.readouterr().err
+
+
+def test_another_spec_in_the_folder_is_refused(client, tmp_path):
+    rockdem.ensemble(CASE, 20, out=tmp_path, client=client, figures=False)
+    with pytest.raises(rockdem.RockdemError, match="another scene, method, N or seed"):
+        rockdem.ensemble(CASE, 20, seed=5, out=tmp_path, client=client, figures=False)
+    r = rockdem.ensemble(CASE, 20, seed=5, out=tmp_path, client=client, overwrite=True)
+    assert r.timing["members_run"] == 20
