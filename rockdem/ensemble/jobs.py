@@ -28,6 +28,7 @@ any other exception too (with its type), so that no member is ever dropped.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import time
@@ -36,7 +37,7 @@ import numpy as np
 
 from rockdem.core.errors import RockdemError
 from rockdem.ensemble.distributions import EnsembleError
-from rockdem.ensemble.sampling import get_path
+from rockdem.ensemble.sampling import get_path, set_path
 
 __all__ = ["METHODS", "run_members"]
 
@@ -60,9 +61,14 @@ def le_factor(le: dict, values: dict, template: dict) -> tuple[float, str]:
     formula is outside its validity."""
     from rockdem.analysis import planar, stepped_base, toppling, wedge
 
+    # An [ensemble.le] value that is itself a distribution (or a ref) was sampled under its own
+    # path, ensemble.le.<key>[.<index>]: put it in a copy of the (small) table.
+    holder = {"ensemble": {"le": copy.deepcopy(le)}}
+    for path, v in values.items():
+        if path.startswith("ensemble.le."):
+            set_path(holder, path, v)
+    le = holder["ensemble"]["le"]
     kw = {k: _resolve(v, values, template) for k, v in le.items() if k != "analysis"}
-    # An [ensemble.le] value that is itself a distribution was sampled under its own path.
-    kw.update({p.rsplit(".", 1)[1]: v for p, v in values.items() if p.startswith("ensemble.le.")})
     kind = le.get("analysis")
     if kind == "planar":
         r = planar.plane_failure(**kw)

@@ -259,3 +259,57 @@ def test_another_spec_in_the_folder_is_refused(client, tmp_path):
         rockdem.ensemble(CASE, 20, seed=5, out=tmp_path, client=client, figures=False)
     r = rockdem.ensemble(CASE, 20, seed=5, out=tmp_path, client=client, overwrite=True)
     assert r.timing["members_run"] == 20
+
+
+def _le_case(tmp_path, le: str) -> Path:
+    """The planar case with its [ensemble.le] table replaced by ``le`` (TOML lines)."""
+    text = CASE.read_text()
+    i = text.index("\n[ensemble.le]") + 1
+    case = tmp_path / "le_case.toml"
+    case.write_text(text[:i] + le + "\n" + text[text.index("[scene]") :])
+    return case
+
+
+def test_wedge_le_members_scale_with_tan_phi(client, tmp_path):
+    """V5 wedge (Hoek & Bray: FS = 1.7407 dry at φ1 = φ2 = 35°), φ1 = φ2 sampled, c = 0: FS is
+    proportional to tan φ, so FS = 1.7407 tan φ / tan 35° (± 1e-4, the published 4 decimals);
+    plane 1's dip direction sampled inside its list moves the FS."""
+    le = """[ensemble.le]
+analysis = "wedge"
+plane1 = [45.0, 105.0]
+plane2 = [70.0, 235.0]
+face = [65.0, 185.0]
+top = [12.0, 195.0]
+height = 40.0
+unit_weight = 25e3
+friction1 = { dist = "normal", mean = 35.0, std = 3.0, min = 25.0, max = 45.0 }
+friction2 = { ref = "ensemble.le.friction1" }
+"""
+    r = rockdem.ensemble(_le_case(tmp_path, le), 40, out=tmp_path / "w", client=client)
+    phi = r.inputs[:, r.names.index("ensemble.le.friction1")]
+    fs = np.array([m["fs"] for m in r.records])
+    expected = 1.7407 * np.tan(np.radians(phi)) / math.tan(math.radians(35.0))
+    assert np.allclose(fs, expected, rtol=1e-4, atol=0)
+    moved = le.replace("plane1 = [45.0, 105.0]", 'plane1 = [45.0, { dist = "uniform", '
+                       "min = 100.0, max = 110.0 }]")  # fmt: skip
+    r2 = rockdem.ensemble(_le_case(tmp_path, moved), 40, out=tmp_path / "w2", client=client)
+    assert r2.names[-2:] == ["ensemble.le.plane1.1", "ensemble.le.friction1"]
+    assert r2.summary["n_ok"] == 40
+    assert abs(r2.summary["sensitivity"]["spearman"]["ensemble.le.plane1.1"]) > 0.1
+
+
+def test_toppling_le_members_against_the_critical_friction(client, tmp_path):
+    """Goodman–Bray example (φ_crit = 38.134° from the published equations, VALIDATION.md
+    V4): FS = tan φ / tan φ_crit (± 1e-4: φ_crit to 3 decimals), failed exactly when φ < φ_crit."""
+    le = """[ensemble.le]
+analysis = "toppling"
+example = true
+friction_angle = { dist = "uniform", min = 34.0, max = 42.0 }
+"""
+    r = rockdem.ensemble(_le_case(tmp_path, le), 30, out=tmp_path / "t", client=client)
+    phi = r.inputs[:, r.names.index("ensemble.le.friction_angle")]
+    fs = np.array([m["fs"] for m in r.records])
+    assert np.allclose(fs, np.tan(np.radians(phi)) / math.tan(math.radians(38.134)), rtol=1e-4)
+    far = np.abs(phi - 38.134) > 0.01
+    failed = np.array([m["failed"] for m in r.records])
+    assert np.array_equal(failed[far], (phi < 38.134)[far])
