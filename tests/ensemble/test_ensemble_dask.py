@@ -80,6 +80,13 @@ def test_members_csv_identical_on_1_and_2_workers(client, tmp_path):
     rockdem.ensemble(CASE, 500, out=tmp_path / "two", client=client, **kw)
     with dask_client(workers=1) as one:
         rockdem.ensemble(CASE, 500, out=tmp_path / "one", client=one, **kw)
+        # DEM run members too (the sliding block of test_run_members_...)
+        slide = tmp_path / "slide.toml"
+        slide.write_text(SLIDE)
+        rockdem.ensemble(slide, 4, out=tmp_path / "run1", client=one, progress=False)
+    rockdem.ensemble(slide, 4, out=tmp_path / "run2", client=client, progress=False)
+    run1 = (tmp_path / "run1" / "members.csv").read_bytes()
+    assert run1 == (tmp_path / "run2" / "members.csv").read_bytes()
     a = (tmp_path / "one" / "members.csv").read_bytes()
     assert a == (tmp_path / "two" / "members.csv").read_bytes()
     assert (tmp_path / "one" / "ensemble.json").read_bytes() == (
