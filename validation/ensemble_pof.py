@@ -3,7 +3,7 @@
     python validation/ensemble_pof.py [--quick] [--le N] [--fos N] [--scaling N]
 
 1. ``--le N`` (default 100 000; 20 000 with ``--quick``) LE members of
-   cases/planar_ensemble.toml (φ ~ normal(35°, 3°) on [20°, 50°], c ~ lognormal(20 kPa,
+   cases/ensembles/planar_ensemble.toml (φ ~ normal(35°, 3°) on [20°, 50°], c ~ lognormal(20 kPa,
    10 kPa) on [0, 200 kPa]) on a 2-worker LocalCluster; gating: the PoF of an independent
    numpy Monte Carlo (scipy's truncnorm and lognorm, 4e6 samples, Hoek & Bray's FS written
    here from the block's vertices) lies in the ensemble's Clopper–Pearson 95 % interval.
@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 import rockdem  # noqa: E402
 from rockdem.ensemble.cluster import dask_client  # noqa: E402
 
-CASE = ROOT / "cases" / "planar_ensemble.toml"
+CASE = ROOT / "cases" / "ensembles" / "planar_ensemble.toml"
 
 
 def hoek_bray_fs(phi_deg, c):

@@ -51,7 +51,10 @@ def plot_ensemble(summary: dict, names, inputs, records, folder) -> list:
         pof = summary.get("pof")
         if pof is not None:
             lo, hi = summary["pof_ci95"]
-            b.set_title(f"PoF = {pof:.4g} (95 %: {lo:.4g} … {hi:.4g}), N = {summary['n_judged']}")
+            b.set_title(
+                f"PoF = {pof:.3g} (95 %: {lo:.3g} … {hi:.3g}), N = {summary['n_judged']}",
+                fontsize=9,
+            )
         fig.tight_layout()
         paths.append(folder / "fs.png")
         _save(fig, paths[-1])

@@ -23,7 +23,7 @@ import rockdem
 from rockdem.cli import main as cli_main
 
 ROOT = Path(__file__).resolve().parents[2]
-CASE = ROOT / "cases" / "planar_ensemble.toml"
+CASE = ROOT / "cases" / "ensembles" / "planar_ensemble.toml"
 PY = sys.executable
 
 
