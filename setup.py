@@ -25,9 +25,13 @@ class BuildPyWithData(build_py):
         for folder, patterns in SHIPPED.items():
             target = Path(self.build_lib) / "rockdem" / "_data" / folder
             target.mkdir(parents=True, exist_ok=True)
-            for pattern in patterns:
-                for src in sorted((HERE / folder).glob(pattern)):
-                    shutil.copy2(src, target / src.name)
+            for pattern in patterns:  # sub-folders too (cases/records, cases/ensembles)
+                for src in sorted((HERE / folder).rglob(pattern)):
+                    if "__pycache__" in src.parts:
+                        continue
+                    dest = target / src.relative_to(HERE / folder)
+                    dest.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(src, dest)
 
 
 setup(cmdclass={"build_py": BuildPyWithData})

@@ -82,9 +82,9 @@ def factor_of_safety(scene, joints=None, solver=None, tolerance=None, out=None, 
 
 def ensemble(scene, samples=None, *, out, **kw):
     """Ensemble of realisations of ``scene`` on Dask (probability of failure); see
-    :func:`rockdem.ensemble.driver.ensemble` (returns a
-    :class:`rockdem.ensemble.driver.EnsembleResult`)."""
-    from rockdem.ensemble.driver import ensemble as _ensemble
+    :func:`rockdem.ensembles.driver.ensemble` (returns a
+    :class:`rockdem.ensembles.driver.EnsembleResult`)."""
+    from rockdem.ensembles.driver import ensemble as _ensemble
 
     return _ensemble(scene, samples, out=out, **kw)
 

@@ -98,7 +98,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--full", action="store_true", help="the long forms (minutes to hours)")
     v.add_argument("--only", nargs="+", metavar="NAME", help="run only these suites (see --list)")
     v.add_argument("--list", action="store_true", help="list the suites and exit")
-    from rockdem.ensemble.command import add_parser as add_ensemble_parser
+    from rockdem.ensembles.command import add_parser as add_ensemble_parser
 
     e = add_ensemble_parser(sub)
     # for errors after parsing
@@ -221,7 +221,7 @@ def _main(args) -> int:
     if args.command == "fos":
         return _fos(args)
     if args.command == "ensemble":
-        from rockdem.ensemble.command import main as ensemble_main
+        from rockdem.ensembles.command import main as ensemble_main
 
         return ensemble_main(args)
     if args.command == "validate":

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import rockdem  # noqa: E402
-from rockdem.ensemble.cluster import dask_client  # noqa: E402
+from rockdem.ensembles.cluster import dask_client  # noqa: E402
 
 CASE = ROOT / "cases" / "ensembles" / "planar_ensemble.toml"
 

@@ -31,7 +31,7 @@ LAYERS = (
     ("rockdem.solvers",),
     ("rockdem.runner", "rockdem.viz"),
     ("rockdem.fos",),
-    ("rockdem.lab", "rockdem.validate", "rockdem.cli", "rockdem"),
+    ("rockdem.lab", "rockdem.ensembles", "rockdem.validate", "rockdem.cli", "rockdem"),
 )
 
 PACKAGE = Path(rockdem.__file__).resolve().parent

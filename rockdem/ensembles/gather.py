@@ -77,7 +77,7 @@ def gather(names: list[str], inputs: np.ndarray, records: list[dict], n_total: i
     inputs : (N, n_inputs) float64
         Every member's inputs.
     records : list of dict
-        Stored member results in member order (rockdem.ensemble.jobs.run_members).
+        Stored member results in member order (rockdem.ensembles.jobs.run_members).
     n_total : int
         N asked for (members without a record are reported as missing).
     """

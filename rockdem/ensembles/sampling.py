@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special
 
-from rockdem.ensemble.distributions import EnsembleError, parse_distribution
+from rockdem.ensembles.distributions import EnsembleError, parse_distribution
 
 __all__ = [
     "Sampler",

@@ -6,7 +6,7 @@ Layout of ``OUT``::
     members/batch_NNNNNN.json   results of members [NNNNNN·B, (NNNNNN+1)·B), written atomically
                            (rockdem.io.atomic) when the batch finishes on a worker
     members.csv            every member: index, inputs, status, FS, runout, failed, reason
-    ensemble.json          the gathered result (rockdem.ensemble.gather)
+    ensemble.json          the gathered result (rockdem.ensembles.gather)
     timing.json            wall times, workers, members per minute (varies run to run)
 
 A batch file either exists complete or not at all, so a killed ensemble loses only the batches
@@ -24,7 +24,7 @@ import io
 import json
 from pathlib import Path
 
-from rockdem.ensemble.distributions import EnsembleError
+from rockdem.ensembles.distributions import EnsembleError
 from rockdem.io.atomic import atomic_write_text
 
 __all__ = ["EnsembleFolder", "spec_hash"]

@@ -30,7 +30,7 @@ PY = sys.executable
 @pytest.fixture(scope="module")
 def client():
     """One 2-worker LocalCluster for the module (the default cluster, sized down)."""
-    from rockdem.ensemble.cluster import dask_client
+    from rockdem.ensembles.cluster import dask_client
 
     with dask_client(workers=2) as c:
         yield c
@@ -74,7 +74,7 @@ def test_le_pof_matches_independent_monte_carlo(client, tmp_path):
 
 
 def test_members_csv_identical_on_1_and_2_workers(client, tmp_path):
-    from rockdem.ensemble.cluster import dask_client
+    from rockdem.ensembles.cluster import dask_client
 
     kw = dict(batch=37, progress=False, figures=False)
     rockdem.ensemble(CASE, 500, out=tmp_path / "two", client=client, **kw)

@@ -19,7 +19,7 @@ import contextlib
 import logging
 import os
 
-from rockdem.ensemble.distributions import EnsembleError
+from rockdem.ensembles.distributions import EnsembleError
 
 __all__ = ["dask_client", "default_workers"]
 

@@ -21,7 +21,7 @@ Kinds and their keys (SI units, or the unit of the key they replace):
 Every scalar distribution is sampled by its quantile function, x = F⁻¹(u) with u uniform in
 (0, 1); bounds are a truncation, u ↦ F(min) + u (F(max) − F(min)), so a sample never leaves
 [min, max] and the shape inside is kept. Going through u is what lets Latin hypercube
-stratification and the Gaussian-copula correlation (rockdem.ensemble.sampling) act on every
+stratification and the Gaussian-copula correlation (rockdem.ensembles.sampling) act on every
 kind alike. The Fisher pole takes two uniforms: cos θ = 1 + ln(u₁ + (1 − u₁) e^(−2κ)) / κ
 (inverse CDF of the colatitude θ from the mean pole), azimuth 2π u₂.
 """

@@ -36,8 +36,8 @@ import time
 import numpy as np
 
 from rockdem.core.errors import RockdemError
-from rockdem.ensemble.distributions import EnsembleError
-from rockdem.ensemble.sampling import get_path, set_path
+from rockdem.ensembles.distributions import EnsembleError
+from rockdem.ensembles.sampling import get_path, set_path
 
 __all__ = ["METHODS", "run_members"]
 
@@ -130,7 +130,7 @@ def run_members(sampler, spec: dict, members, rows) -> list[dict]:
 
     Parameters
     ----------
-    sampler : rockdem.ensemble.sampling.Sampler
+    sampler : rockdem.ensembles.sampling.Sampler
     spec : dict
         ``method``, ``le`` (table), ``joints``, ``tolerance``, ``runout_limit``, ``source``.
     members : (m,) int

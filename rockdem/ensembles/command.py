@@ -38,7 +38,7 @@ def main(args) -> int:
     """Run the ensemble of ``args``; print the PoF line; return the exit code (2 on bad input,
     1 when members are missing after the run, 130 on Ctrl-C)."""
     from rockdem.core.errors import RockdemError
-    from rockdem.ensemble.driver import ensemble
+    from rockdem.ensembles.driver import ensemble
 
     try:
         r = ensemble(

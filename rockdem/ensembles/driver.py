@@ -42,11 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from rockdem.core.version import __version__
-from rockdem.ensemble.distributions import EnsembleError
-from rockdem.ensemble.gather import gather
-from rockdem.ensemble.jobs import METHODS, run_members
-from rockdem.ensemble.members import EnsembleFolder
-from rockdem.ensemble.sampling import Sampler
+from rockdem.ensembles.distributions import EnsembleError
+from rockdem.ensembles.gather import gather
+from rockdem.ensembles.jobs import METHODS, run_members
+from rockdem.ensembles.members import EnsembleFolder
+from rockdem.ensembles.sampling import Sampler
 from rockdem.io.files import read_input_file
 
 __all__ = ["EnsembleResult", "ensemble", "read_ensemble_scene"]
@@ -156,7 +156,7 @@ def ensemble(
     samples : int
         N. Other settings: module docstring (arguments override the ``[ensemble]`` table).
     out : str or Path
-        Output folder (rockdem.ensemble.members). A rerun into it runs only the unfinished
+        Output folder (rockdem.ensembles.members). A rerun into it runs only the unfinished
         members of the same spec.
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:8786``); default a LocalCluster of
@@ -207,7 +207,7 @@ def ensemble(
     timing["members_per_minute"] = 60.0 * ran / wall if ran and wall > 0 else None
     folder.write_json("timing.json", timing)
     if figures and records:
-        from rockdem.ensemble.figures import plot_ensemble
+        from rockdem.ensembles.figures import plot_ensemble
 
         plot_ensemble(summary, sampler.names, inputs, records, folder.path)
     return EnsembleResult(summary, sampler.names, inputs, records, timing, folder.path)
@@ -224,7 +224,7 @@ def _compute(folder, sampler, job, inputs, bsize, todo, info, progress, client, 
     from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from rockdem.ensemble.cluster import dask_client
+    from rockdem.ensembles.cluster import dask_client
 
     n = len(inputs)
 

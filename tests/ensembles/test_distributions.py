@@ -1,4 +1,4 @@
-"""Distributions and sampling of uncertain inputs (rockdem.ensemble.distributions, .sampling):
+"""Distributions and sampling of uncertain inputs (rockdem.ensembles.distributions, .sampling):
 moments against the analytic ones, bounds, Fisher's mean resultant, the copula's rank
 correlation, per-member seeds independent of N, Latin hypercube strata, clear errors."""
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from rockdem.ensemble.distributions import EnsembleError, parse_distribution
-from rockdem.ensemble.sampling import Sampler, get_path
+from rockdem.ensembles.distributions import EnsembleError, parse_distribution
+from rockdem.ensembles.sampling import Sampler, get_path
 
 N = 200_000
 # Standard error of a mean of N samples is σ/√N ≈ 0.0022 σ: 5 standard errors.
