@@ -288,105 +288,27 @@ def _joint_of(
 
 @njit(cache=True)
 def detect_contacts_2d(
-    pairs,
-    n_pairs,
-    core,
-    vertex_offsets,
-    piece_block,
-    rounding,
-    edge_joint,
-    block_material,
-    pair_joint,
-    tolerance,
-    cint,
-    cgeo,
-):
-    """Detect all contacts of the candidate pairs (see :func:`_detect`)."""
-    # No previous contacts: the history arguments are placeholders, never read.
+    pairs, n_pairs, core, vertex_offsets, piece_block, rounding, edge_joint, block_material,
+    pair_joint, tolerance, cint, cgeo,
+):  # fmt: skip
+    """Detect all contacts of the candidate pairs (see :func:`_detect`; ``pieces`` there is
+    (vertex_offsets, piece_block, rounding, edge_joint, block_material, pair_joint))."""
+    pieces = (vertex_offsets, piece_block, rounding, edge_joint, block_material, pair_joint)
+    # No previous contacts: the history arrays of ``previous`` are placeholders, never read.
     return _detect(
-        pairs,
-        n_pairs,
-        core,
-        vertex_offsets,
-        piece_block,
-        rounding,
-        edge_joint,
-        block_material,
-        pair_joint,
-        tolerance,
-        cint,
-        cgeo,
-        0,
-        cint,
-        cgeo,
-        edge_joint,
-        cgeo,
+        pairs, n_pairs, core, pieces, tolerance, cint, cgeo, (0, cint, cgeo, edge_joint, cgeo)
     )
 
 
 @njit(cache=True)
-def detect_contacts_2d_kept(
-    pairs,
-    n_pairs,
-    core,
-    vertex_offsets,
-    piece_block,
-    rounding,
-    edge_joint,
-    block_material,
-    pair_joint,
-    tolerance,
-    cint,
-    cgeo,
-    n_old,
-    cint_old,
-    chist_old,
-    joint_law,
-    params,
-):
+def detect_contacts_2d_kept(pairs, n_pairs, core, pieces, tolerance, cint, cgeo, previous):
     """Detect all contacts, keeping the previous contacts of dilating joints while their gap is
     below tolerance + their dilation (see :func:`_detect`)."""
-    return _detect(
-        pairs,
-        n_pairs,
-        core,
-        vertex_offsets,
-        piece_block,
-        rounding,
-        edge_joint,
-        block_material,
-        pair_joint,
-        tolerance,
-        cint,
-        cgeo,
-        n_old,
-        cint_old,
-        chist_old,
-        joint_law,
-        params,
-    )
+    return _detect(pairs, n_pairs, core, pieces, tolerance, cint, cgeo, previous)
 
 
 @njit(cache=True, inline="always")
-def _detect(
-    pairs,
-    n_pairs,
-    core,
-    vertex_offsets,
-    piece_block,
-    rounding,
-    edge_joint,
-    block_material,
-    pair_joint,
-    tolerance,
-    cint,
-    cgeo,
-    n_old,
-    cint_old,
-    chist_old,
-    joint_law,
-    params,
-):
+def _detect(pairs, n_pairs, core, pieces, tolerance, cint, cgeo, previous):
     """Detect all contacts of the candidate pairs.
 
     Parameters
@@ -395,29 +317,34 @@ def _detect(
         Candidate (lo, hi) piece pairs sorted by pair code; first ``n_pairs`` valid.
     core : (n_vertices, 2) float64
         World coordinates of the pieces' core vertices (m).
-    vertex_offsets : (n_pieces + 1,) int64
-    piece_block : (n_pieces,) int64
-    rounding : (n_pieces,) float64
-        Rounding radius of each piece (m).
-    edge_joint : (n_vertices,) int64
-        Joint tag of each edge.
-    block_material : (n_blocks,) int64
-    pair_joint : (n_materials, n_materials) int64
-        Joint of each material pair (the default joint where none is given; -1: no law).
+    pieces : tuple
+        The pieces and their joints, never written:
+
+        - ``vertex_offsets`` (n_pieces + 1,) int64: rows of each piece in ``core``;
+        - ``piece_block`` (n_pieces,) int64: block of each piece;
+        - ``rounding`` (n_pieces,) float64: rounding radius of each piece (m);
+        - ``edge_joint`` (n_vertices,) int64: joint tag of each edge;
+        - ``block_material`` (n_blocks,) int64;
+        - ``pair_joint`` (n_materials, n_materials) int64: joint of each material pair (the
+          default joint where none is given; -1: no law).
     tolerance : float
         Contacts are kept while gap < tolerance (m).
     cint, cgeo : contact arrays, out (see :mod:`rockdem.core.layout`)
-    n_old, cint_old, chist_old : int, (C, N_CINT) int64, (C, N_CHIST) float64
-        The previous contacts (sorted by pair, corner; 0: none). When a joint of the scene may
-        dilate (:func:`rockdem.laws.dispatch.may_dilate`), a previous contact is kept while its
-        gap < tolerance + its dilation u_dil (:func:`~rockdem.laws.dispatch.dilation_opening`).
-    joint_law : (n_joints,) int64 ; params : (n_joints, PARAM_WIDTH) float64
+    previous : tuple
+        ``(n_old, cint_old, chist_old, joint_law, params)``: the previous contacts (int,
+        (C, N_CINT) int64, (C, N_CHIST) float64, sorted by pair, corner; ``n_old`` = 0: none)
+        and the joints' laws, (n_joints,) int64 and (n_joints, PARAM_WIDTH) float64. When a
+        joint of the scene may dilate (:func:`rockdem.laws.dispatch.may_dilate`), a previous
+        contact is kept while its gap < tolerance + its dilation u_dil
+        (:func:`~rockdem.laws.dispatch.dilation_opening`).
 
     Returns
     -------
     int
         Number of contacts; larger than the capacity when the buffers overflowed.
     """
+    vertex_offsets, piece_block, rounding, edge_joint, block_material, pair_joint = pieces
+    n_old, cint_old, chist_old, joint_law, params = previous
     n_pieces = piece_block.shape[0]
     capacity = cint.shape[0]
     n = 0

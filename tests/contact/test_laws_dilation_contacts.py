@@ -13,6 +13,8 @@ from rockdem.laws import get_law
 
 GAP = 5e-4  # m, the walls' separation
 TOL = 1e-4  # m, the detection tolerance
+#: The members of the narrow phase's ``pieces`` tuple, in order.
+PIECES = ("vertex_offsets", "piece_block", "rounding", "edge_joint", "block_material", "pair_joint")
 
 
 def _row(name, **params):
@@ -56,9 +58,11 @@ def _detect(tol, old=None, law=BB):
         n = detect_contacts_2d(*args)
     else:
         o_int, o_hist = old
+        pieces = tuple(g[k] for k in PIECES)
         n = detect_contacts_2d_kept(
-            *args, len(o_int), o_int, o_hist, np.array([law[0]]), law[1][None, :]
-        )
+            g["pairs"], g["n_pairs"], g["core"], pieces, tol, cint, cgeo,
+            (len(o_int), o_int, o_hist, np.array([law[0]]), law[1][None, :]),
+        )  # fmt: skip
     return n, cint[:n], cgeo[:n]
 
 

@@ -119,11 +119,6 @@ def test_modules_and_functions_stay_small():
     assert not too_long, "\n".join(too_long)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="contact/narrowphase2d.py: detect_contacts_2d_kept and _detect take 17 arguments "
-    "(their callers in the DEM and DDA steps were not changed in issue 11)",
-)
 def test_kernels_take_at_most_15_arguments():
     many = [
         f"{path}:{node.lineno} {node.name}: {len(node.args.args)} arguments"

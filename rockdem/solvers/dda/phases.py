@@ -243,20 +243,11 @@ def detect(t_target, step_limit, nc, ctl, blk, geo, bp, cur, new, lin):
         pairs,
         isim[I_NPAIRS],
         core_world,
-        vertex_offsets,
-        piece_block,
-        rounding,
-        edge_joint,
-        block_material,
-        pair_joint,
+        (vertex_offsets, piece_block, rounding, edge_joint, block_material, pair_joint),
         cfg[C_DET_TOL],
         nint,
         ngeo,
-        nc,
-        cint,
-        chist,
-        joint_law,
-        joint_params,
+        (nc, cint, chist, joint_law, joint_params),
     )
     if ncn > nint.shape[0]:
         isim[I_NEEDED] = ncn

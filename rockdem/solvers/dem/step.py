@@ -270,9 +270,9 @@ def run_chunk(n_steps, cfg, state, blocks, laws, cur, nxt, grid, undo, motion, l
             isim[I_REBUILD] = 0
             isim[I_NREBUILDS] += 1
         nc = detect_contacts_2d_kept(
-            pairs, isim[I_NPAIRS], core_world, vertex_offsets, piece_block, rounding,
-            edge_joint, block_material, pair_joint, tol, nint, ngeo, isim[I_NCONT], cint, chist,
-            joint_law, params,
+            pairs, isim[I_NPAIRS], core_world,
+            (vertex_offsets, piece_block, rounding, edge_joint, block_material, pair_joint),
+            tol, nint, ngeo, (isim[I_NCONT], cint, chist, joint_law, params),
         )  # fmt: skip
         if nc > nint.shape[0]:
             isim[I_NEEDED] = nc
