@@ -40,6 +40,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rockdem  # noqa: E402
+from rockdem.core import codes  # noqa: E402
 from rockdem.io.checkpoint import (  # noqa: E402
     CHECKPOINT_FILE,
     HistoryAppender,
@@ -49,7 +50,7 @@ from rockdem.io.checkpoint import (  # noqa: E402
 )
 from rockdem.model.model import build_model  # noqa: E402
 from rockdem.scene import DEFAULT_CHECKPOINT_SECONDS  # noqa: E402
-from rockdem.solvers.dem import kernels as K  # noqa: E402
+from rockdem.solvers.dem import state as S  # noqa: E402
 from rockdem.solvers.dem.driver import DemSolver  # noqa: E402
 
 UNIT = 0.2  # m: brick height and half length; every coordinate is an integer multiple
@@ -132,10 +133,10 @@ def main(argv=None) -> int:
         steps0 = solver.steps
         status = solver.advance(solver.time + max(1, args.steps // 3) * solver.dt)
         step_s = min(step_s, (time.perf_counter() - t0) / max(1, solver.steps - steps0))
-        if status != K.OK:
+        if status != codes.OK:
             print(f"run stopped: {solver.failure_message(status)}")
             break
-    nc = int(solver.isim[K.I_NCONT])
+    nc = int(solver.isim[S.I_NCONT])
 
     tmp = tempfile.TemporaryDirectory(dir=args.dir)
     folder = Path(tmp.name)
@@ -197,7 +198,7 @@ def main(argv=None) -> int:
     print(f"rockdem {rockdem.__version__}, Python {sys.version.split()[0]}, numpy {np.__version__}")
     print(f"checkpoint folder: {folder} (file system of {args.dir or tempfile.gettempdir()})")
     print(
-        f"model: {n} blocks, {nc} contacts, {int(solver.isim[K.I_NPAIRS])} pairs "
+        f"model: {n} blocks, {nc} contacts, {int(solver.isim[S.I_NPAIRS])} pairs "
         f"(built in {build_s:.2f} s)"
     )
     print(f"step: {step_s * 1e3:.3f} ms ({1.0 / step_s:,.0f} steps/s)")

@@ -53,9 +53,13 @@ import rockdem  # noqa: E402
 from rockdem.contact.broadphase import find_pairs, piece_boxes  # noqa: E402
 from rockdem.contact.history import carry_history  # noqa: E402
 from rockdem.contact.narrowphase2d import detect_contacts_2d  # noqa: E402
+from rockdem.core import codes  # noqa: E402
 from rockdem.model.model import build_model  # noqa: E402
-from rockdem.solvers.dem import kernels as K  # noqa: E402
+from rockdem.solvers.dem import state as S  # noqa: E402
 from rockdem.solvers.dem.driver import DemSolver  # noqa: E402
+from rockdem.solvers.dem.forces import contact_forces  # noqa: E402
+from rockdem.solvers.dem.integrate import integrate, needs_rebuild, world_vertices  # noqa: E402
+from rockdem.solvers.dem.step import run_chunk  # noqa: E402
 
 BRICK_L = 0.4  # m
 BRICK_H = 0.2  # m
@@ -181,7 +185,7 @@ def _time_reps(fn, args: tuple, target_s: float, max_reps: int = 1_000_000) -> f
 
 
 def _cfg(s: DemSolver, name: str, default: float = 0.0) -> float:
-    return float(s.cfg[getattr(K, name)]) if hasattr(K, name) else default
+    return float(s.cfg[getattr(S, name)]) if hasattr(S, name) else default
 
 
 def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]:
@@ -191,11 +195,11 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
     m = s.model
     mo = m.motion
     pos = s.pos.copy()
-    n_pairs = int(s.isim[K.I_NPAIRS])
-    n_old = int(s.isim[K.I_NCONT])
+    n_pairs = int(s.isim[S.I_NPAIRS])
+    n_old = int(s.isim[S.I_NCONT])
     cint, cgeo, chist, cflag = (a.copy() for a in s.buf.arrays())
     nint, ngeo, nhist, nflag = (a.copy() for a in s.new.arrays())
-    dt = float(s.sim[K.S_DT])
+    dt = float(s.sim[S.S_DT])
     # Names as the kernels spell their parameters; contact arrays: the new detection (n*).
     env = {
         "core_world": s.core_world.copy(), "core": None, "world": None, "body": b.core_vertices,
@@ -210,9 +214,9 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
         "cint_new": nint, "chist_new": nhist, "cflag_new": nflag, "born_failed": 1,
         "pos": pos, "vel": s.vel.copy(), "vmid": s.vmid.copy(), "frc": s.frc.copy(),
         "acc": s.acc.copy(), "joint_law": m.joint_law, "params": m.params, "dt": dt,
-        "dt_prev": dt, "time": float(s.sim[K.S_TIME]), "size": s.size, "mass3": s.mass3,
+        "dt_prev": dt, "time": float(s.sim[S.S_TIME]), "size": s.size, "mass3": s.mass3,
         "inv_m": s.inv_m, "kind": b.kind, "pos0": s.pos0, "cfg": s.cfg, "radius": b.radius,
-        "ref_pos": s.ref_pos, "half_margin": 0.5 * float(s.cfg[K.C_MARGIN]),
+        "ref_pos": s.ref_pos, "half_margin": 0.5 * float(s.cfg[S.C_MARGIN]),
         "beta": _cfg(s, "C_NORMAL_DAMPING"), "normal_damping": _cfg(s, "C_NORMAL_DAMPING"),
         "drv_block": mo.block, "drv_kind": mo.kind, "drv_off": mo.offsets,
         "drv_tab": mo.table, "drv_cum": mo.cumulative, "bonds": s.bonds.arrays,
@@ -221,7 +225,7 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
     env["core"] = env["world"] = env["core_world"]
     # The step kernels take argument tuples (rockdem.solvers.dem.state) of the same copies.
     env["contacts"] = (nint, ngeo, nhist, nflag)
-    env["state"] = K.pack_state(
+    env["state"] = S.pack_state(
         s.sim.copy(), s.isim.copy(), env["acc"], pos, env["vel"], env["vmid"], env["frc"],
         env["ref_pos"], s.pos0, env["core_world"], env["chat"],
     )  # fmt: skip
@@ -234,10 +238,10 @@ def phase_split(s: DemSolver, target_s: float) -> tuple[dict[str, float], float]
         ("find_pairs", find_pairs, True),
         ("detect_contacts_2d", detect_contacts_2d, False),
         ("carry_history", carry_history, False),
-        ("contact_forces", K.contact_forces, False),
-        ("integrate", K.integrate, False),
-        ("world_vertices", K.world_vertices, False),
-        ("needs_rebuild", K.needs_rebuild, False),
+        ("contact_forces", contact_forces, False),
+        ("integrate", integrate, False),
+        ("world_vertices", world_vertices, False),
+        ("needs_rebuild", needs_rebuild, False),
     ]
     out: dict[str, float] = {}
     bound = {}
@@ -307,59 +311,59 @@ def run_size(n_target: int, steps: int, warm_steps: int, phase_s: float) -> dict
 
     # --- first advance (kernels already loaded by the tiny-wall warm-up in main) --------------
     u0, st0, rb0, c0 = (
-        int(s.isim[K.I_UPDATES]),
+        int(s.isim[S.I_UPDATES]),
         s.steps,
-        int(s.isim[K.I_NREBUILDS]),
+        int(s.isim[S.I_NREBUILDS]),
         s.compute_seconds,
     )
     w0 = time.perf_counter()
     status = s.advance(s.time + warm_steps * s.dt)
     first = time.perf_counter() - w0
-    if status != K.OK:
+    if status != codes.OK:
         print(f"warm-up stopped: {s.failure_message(status)}")
     warm_done = s.steps - st0
     print(
         f"first advance: {warm_done} steps in {first:.3f} s = "
         f"{first / max(warm_done, 1) * 1e3:.2f} "
         f"ms/step (kernels already loaded; includes the initial pair build and first-touch of "
-        f"the contact buffers; {int(s.isim[K.I_NREBUILDS]) - rb0} rebuilds)"
+        f"the contact buffers; {int(s.isim[S.I_NREBUILDS]) - rb0} rebuilds)"
     )
 
     # --- steady timed run --------------------------------------------------------------------
     u0, st0, rb0, c0 = (
-        int(s.isim[K.I_UPDATES]),
+        int(s.isim[S.I_UPDATES]),
         s.steps,
-        int(s.isim[K.I_NREBUILDS]),
+        int(s.isim[S.I_NREBUILDS]),
         s.compute_seconds,
     )
     status = s.advance(s.time + steps * s.dt)
-    if status != K.OK:
+    if status != codes.OK:
         print(f"timed run stopped: {s.failure_message(status)}")
     n_steps = s.steps - st0
     secs = s.compute_seconds - c0
-    updates = int(s.isim[K.I_UPDATES]) - u0
-    rebuilds = int(s.isim[K.I_NREBUILDS]) - rb0
+    updates = int(s.isim[S.I_UPDATES]) - u0
+    rebuilds = int(s.isim[S.I_NREBUILDS]) - rb0
     mean_c = updates / max(n_steps, 1)
-    peak_c = int(s.isim[K.I_MAXCONT])
+    peak_c = int(s.isim[S.I_MAXCONT])
     sps = n_steps / secs
     ups = updates / secs
     ns_per = secs / max(updates, 1) * 1e9
-    ke = float(s.acc[K.A_KINETIC])
+    ke = float(s.acc[S.A_KINETIC])
     print(
         f"timed run: {n_steps} steps in {secs:.3f} s -> {sps:,.1f} steps/s, "
         f"{secs / n_steps * 1e6:,.1f} µs/step"
     )
     print(
         f"contacts: mean {mean_c:,.0f}, peak {peak_c:,} ({mean_c / n_free:.2f} per free block); "
-        f"candidate pairs {int(s.isim[K.I_NPAIRS]):,}"
+        f"candidate pairs {int(s.isim[S.I_NPAIRS]):,}"
     )
     print(
         f"contact-updates/s {ups:.3e}  |  {ns_per:.1f} ns per contact-update  |  "
-        f"pair rebuilds {rebuilds} in {n_steps} steps (total {int(s.isim[K.I_NREBUILDS])})"
+        f"pair rebuilds {rebuilds} in {n_steps} steps (total {int(s.isim[S.I_NREBUILDS])})"
     )
     print(
         f"state: t = {s.time:.4g} s, kinetic {ke:.3g} J/m, unbalanced ratio "
-        f"{float(s.acc[K.A_RATIO]):.3g}, max overlap/size {float(s.acc[K.A_MAX_OVL_SIZE]):.3g}"
+        f"{float(s.acc[S.A_RATIO]):.3g}, max overlap/size {float(s.acc[S.A_MAX_OVL_SIZE]):.3g}"
     )
 
     # --- phase split -------------------------------------------------------------------------
@@ -392,7 +396,7 @@ def run_size(n_target: int, steps: int, warm_steps: int, phase_s: float) -> dict
         f"  {'measured step (run_chunk)':28s} {'':12s} {'':10s} {per_step_us:11,.1f} {100.0:6.1f}%"
     )
     rebuild_us = ph["piece_boxes"] + ph["find_pairs"]
-    n_pairs = max(int(s.isim[K.I_NPAIRS]), 1)
+    n_pairs = max(int(s.isim[S.I_NPAIRS]), 1)
     print(
         f"  one pair rebuild = {rebuild_us:,.1f} µs = {rebuild_us / per_step_us:.2f} steps; "
         f"detect {ph['detect_contacts_2d'] * 1e3 / n_pairs:.1f} ns per candidate pair "
@@ -461,7 +465,7 @@ def main(argv=None) -> int:
     tiny.advance(tiny.time + 2 * tiny.dt)
     print(
         f"numba first calls (tiny 20-brick wall: build + 2 steps): {time.perf_counter() - t0:.2f} s"
-        f" (run_chunk {cache_state(K.run_chunk)}, detect_contacts_2d "
+        f" (run_chunk {cache_state(run_chunk)}, detect_contacts_2d "
         f"{cache_state(detect_contacts_2d)})"
     )
     rows = [run_size(n, steps, warm, phase_s) for n in args.sizes]

@@ -114,7 +114,7 @@ def wall_scene(n_target: int, law: str, params: dict, steps_duration: float = 10
 def _forces_loop():
     from numba import njit
 
-    from rockdem.solvers.dem.kernels import contact_forces
+    from rockdem.solvers.dem.forces import contact_forces
     from rockdem.solvers.rbsm.cells import no_bonds
 
     bonds = no_bonds()
@@ -135,7 +135,7 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
     """
     import rockdem  # noqa: F401  (configures the numba cache)
     from rockdem.model.model import build_model
-    from rockdem.solvers.dem import kernels as K
+    from rockdem.solvers.dem import state as S
     from rockdem.solvers.dem.driver import DemSolver
 
     model = build_model(wall_scene(bricks, law, LAW_PARAMS[law]))
@@ -157,10 +157,10 @@ def measure(law: str, bricks: int, steps: int, reps: int, inner: int = 5) -> dic
     def timed(vel):
         chist, cflag = buf.chist.copy(), buf.cflag.copy()
         cfg = solver.cfg.copy()
-        cfg[K.C_NORMAL_DAMPING] = 0.0  # no contact damping
+        cfg[S.C_NORMAL_DAMPING] = 0.0  # no contact damping
         sim = solver.sim.copy()
-        sim[K.S_DT] = solver.dt
-        state = K.pack_state(
+        sim[S.S_DT] = solver.dt
+        state = S.pack_state(
             sim, solver.isim, acc, solver.pos, vel, solver.vmid, frc, solver.ref_pos,
             solver.pos0, solver.core_world, solver.chat.copy(),
         )  # fmt: skip

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rockdem.core import codes
 from rockdem.core.layout import (
     CI_BLOCK_A,
     CI_BLOCK_B,
@@ -18,8 +19,9 @@ from rockdem.core.layout import (
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions.bolts import N_BP
 from rockdem.runner.stage_model import StageLayout, _names
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem import state as S
 from rockdem.solvers.dem.driver import DemSolver
+from rockdem.solvers.dem.integrate import world_vertices
 
 
 class StagedDemSolver(DemSolver):
@@ -59,18 +61,16 @@ class StagedDemSolver(DemSolver):
         self.pos[:] = np.asarray(prev["pos"])[rows]
         self.vmid[:] = np.where(free[:, None], np.asarray(prev["vmid"])[rows], 0.0)
         self.ref_pos[:] = self.pos
-        K.world_vertices(
-            self.pos, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world
-        )
-        self.isim[K.I_REBUILD] = 1
+        world_vertices(self.pos, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world)
+        self.isim[S.I_REBUILD] = 1
         self.pos0[:] = self.pos[:, :2]  # potential energy of this stage from its start
         self.start_pos = self.pos.copy()  # the figure's "start" outlines
         self.displacement_origin = (
             self.pos[:, :2].copy() if reset else np.asarray(prev["stage_disp_origin"])[rows].copy()
         )
-        self.analysis_t0 = float(prev["stage_t0"]) + float(np.asarray(prev["sim"])[K.S_TIME])
-        self.sim[K.S_DT_PREV] = float(np.asarray(prev["sim"])[K.S_DT_PREV])
-        self.cfg[K.C_BORN_FAILED0] = 1.0
+        self.analysis_t0 = float(prev["stage_t0"]) + float(np.asarray(prev["sim"])[S.S_TIME])
+        self.sim[S.S_DT_PREV] = float(np.asarray(prev["sim"])[S.S_DT_PREV])
+        self.cfg[S.C_BORN_FAILED0] = 1.0
         # The stage's ledger starts at its first step (see advance()).
         self._kinetic0_pending = True
         # Contacts: the previous list, renumbered for the remaining pieces and vertices.
@@ -103,10 +103,10 @@ class StagedDemSolver(DemSolver):
         self.buf.cgeo[:nc] = np.asarray(prev["cgeo"])[ok]
         self.buf.chist[:nc] = np.asarray(prev["chist"])[ok]
         self.buf.cflag[:nc] = np.asarray(prev["cflag"])[ok]
-        self.isim[K.I_NCONT] = nc
+        self.isim[S.I_NCONT] = nc
         # Bolts carried over: commit the last step's trial plastic state (the next step of the
         # previous stage would have), restart the per-stage plastic work, no pending trial.
-        self._take_bolts(prev, int(np.asarray(prev["isim"])[K.I_STEP]))
+        self._take_bolts(prev, int(np.asarray(prev["isim"])[S.I_STEP]))
 
     def advance(self, t_target, max_dt=None, *, pause_step=None, pause_wall=None) -> int:
         """:meth:`DemSolver.advance`; a later stage's first step is taken alone (a pause, which
@@ -123,11 +123,11 @@ class StagedDemSolver(DemSolver):
         """
         if self._kinetic0_pending and self.steps == 0:
             status = super().advance(t_target, max_dt, pause_step=1)
-            if status not in (K.OK, K.PAUSED):
+            if status not in (codes.OK, codes.PAUSED):
                 return status
-            self.kinetic0 = float(self.acc[K.A_KINETIC])
-            self.cfg[K.C_KINETIC0] = self.kinetic0
-            for a in (K.A_FRICTION, K.A_DAMPING, K.A_VISCOUS, K.A_BOUNDARY, K.A_MAX_WORK):
+            self.kinetic0 = float(self.acc[S.A_KINETIC])
+            self.cfg[S.C_KINETIC0] = self.kinetic0
+            for a in (S.A_FRICTION, S.A_DAMPING, S.A_VISCOUS, S.A_BOUNDARY, S.A_MAX_WORK):
                 self.acc[a] = 0.0
             if self.model.bolts is not None:
                 from rockdem.interactions import loads as L
@@ -136,7 +136,7 @@ class StagedDemSolver(DemSolver):
                 self.bolt_state[:, BS_W_TRIAL] = 0.0
                 self.lacc[L.P_BOLT_PLASTIC] = 0.0
             self._kinetic0_pending = False
-            if status == K.OK:
+            if status == codes.OK:
                 return status
         return super().advance(t_target, max_dt, pause_step=pause_step, pause_wall=pause_wall)
 

@@ -11,29 +11,9 @@ Units: SI (m, s, rad, N, J); positions are relative to the model's local origin
 
 from __future__ import annotations
 
-import importlib
-from functools import cache
-
 import numpy as np
 
 from rockdem.core.methods import METHODS, Method
-
-#: Where the solver of a method keeps its unbalanced-force ratio (largest unbalanced force /
-#: mean contact force): ``(module, name)`` of the slot index into the solver's ``acc`` array.
-#: The slot is the kernels' (the compiled step writes it), so it is read from their module.
-_RATIO_SLOT = {
-    "dem": ("rockdem.solvers.dem.kernels", "A_RATIO"),
-    "dda": ("rockdem.solvers.dda.state", "A_RATIO"),
-}
-
-
-@cache
-def _ratio_slot(method: str) -> int | None:
-    """Index of the unbalanced-force ratio in ``acc`` for ``method`` (None: not kept)."""
-    where = _RATIO_SLOT.get(method)
-    if where is None:
-        return None
-    return int(getattr(importlib.import_module(where[0]), where[1]))
 
 
 class Solver:
@@ -73,14 +53,18 @@ class Solver:
     ------------------------
     See :meth:`prepare_start`, :meth:`world_outline`, :meth:`bond_frame`, :meth:`bond_table`,
     :meth:`displacement_start`, :meth:`start_positions`, :meth:`checkpoint_state` /
-    :meth:`restore_state` (:attr:`supports_checkpoint`), :meth:`unbalanced_ratio`,
-    :meth:`set_joint_params`.
+    :meth:`restore_state` (:attr:`supports_checkpoint`), :meth:`unbalanced_ratio` (from the
+    class attribute :attr:`ratio_slot`), :meth:`set_joint_params`.
     """
 
     method: str = ""
     #: The method's declared capabilities (:class:`rockdem.core.methods.Method`), set for every
     #: subclass from :data:`~rockdem.core.methods.METHODS` by its ``method``.
     capabilities: Method | None = None
+    #: Index of the unbalanced-force ratio (largest unbalanced force / mean contact force) in
+    #: the solver's ``acc`` array, the slot its compiled step writes (:meth:`unbalanced_ratio`);
+    #: None: the method keeps no such ratio.
+    ratio_slot: int | None = None
     #: True when the class implements both :meth:`checkpoint_state` and :meth:`restore_state`
     #: (set for every subclass; a run can then write checkpoints and resume).
     supports_checkpoint: bool = False
@@ -144,10 +128,9 @@ class Solver:
         NotImplementedError
             The method keeps no such ratio (a static solver).
         """
-        slot = _ratio_slot(self.method)
-        if slot is None:
+        if self.ratio_slot is None:
             raise NotImplementedError(f"solver '{self.method}' keeps no unbalanced-force ratio")
-        return float(self.acc[slot])
+        return float(self.acc[self.ratio_slot])
 
     def set_joint_params(self, table: np.ndarray) -> None:
         """Replace the joint parameter table the solver's steps read (the next step uses it).

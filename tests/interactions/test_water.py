@@ -283,9 +283,9 @@ def test_contacts_carry_the_effective_normal_force_at_equilibrium():
         unbalanced_ratio=1e-6,
     )
     solver = DemSolver(build_model(s))
-    from rockdem.solvers.dem import kernels as K
+    from rockdem.core import codes
 
-    assert solver.advance(5.0) == K.EQUILIBRIUM
+    assert solver.advance(5.0) == codes.EQUILIBRIUM
     c = solver.contacts()
     psi = math.radians(30.0)
     n = np.array([-math.sin(psi), math.cos(psi)])

@@ -19,9 +19,9 @@ TAN30 = math.tan(math.radians(30.0))
 
 def test_driver_calls_the_dispatch_the_dem_kernel_calls():
     import rockdem.lab.driver as driver
-    import rockdem.solvers.dem.kernels as kernels
+    import rockdem.solvers.dem.forces as forces
 
-    assert driver.update_traction is dispatch.update_traction is kernels.update_traction
+    assert driver.update_traction is dispatch.update_traction is forces.update_traction
     # One lab step equals one direct call at the same overlap and increment.
     r = lab.direct_shear("coulomb", 1e6, [1e-5], **C)
     prm = lab.law_row("coulomb", **C)

@@ -83,6 +83,7 @@ class DdaSolver(DdaReport, Solver):
     """
 
     method = "dda"
+    ratio_slot = S.A_RATIO
 
     def __init__(self, model: Model):
         self.model = model

@@ -1,7 +1,7 @@
 """Explicit distinct-element solver (UDEC lineage) for 2D rigid blocks: the Python driver.
 
 :class:`DemSolver` owns the state arrays and the contact buffers and advances them in compiled
-chunks (:func:`rockdem.solvers.dem.kernels.run_chunk`) between output times. Python runs once per
+chunks (:func:`rockdem.solvers.dem.step.run_chunk`) between output times. Python runs once per
 chunk, never per step or per contact. When a kernel reports that a buffer is full, the buffer is
 grown and the chunk resumes: the interrupted step had not touched the state.
 
@@ -28,20 +28,25 @@ from collections.abc import Mapping
 import numpy as np
 
 from rockdem.contact.buffers import ContactBuffer
+from rockdem.core import codes
 from rockdem.core.errors import SceneError
-from rockdem.core.layout import (
-    N_CFLAG,
-    N_CGEO,
-    N_CHIST,
-    N_CINT,
-)
 from rockdem.geometry.blocks import FREE
 from rockdem.interactions import loads as L
 from rockdem.model.model import Model, critical_time_step
 from rockdem.solvers.base import Solver
-from rockdem.solvers.common import check_initial_contacts, contact_arrays, detect_now, piece_grid
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.common import (
+    check_initial_contacts,
+    contact_arrays,
+    contact_rows_state,
+    detect_now,
+    piece_grid,
+    put_contact_rows,
+    read_contact_rows,
+)
 from rockdem.solvers.dem import report
+from rockdem.solvers.dem import state as S
+from rockdem.solvers.dem.integrate import world_vertices
+from rockdem.solvers.dem.step import run_chunk
 from rockdem.solvers.rbsm.cells import DemBonds
 from rockdem.solvers.state_reader import StateReader
 
@@ -74,6 +79,7 @@ class DemSolver(Solver):
     """
 
     method = "dem"
+    ratio_slot = S.A_RATIO
 
     def __init__(self, model: Model):
         self.model = model
@@ -113,9 +119,7 @@ class DemSolver(Solver):
         # --- pieces and contact detection ----------------------------------------------
         c = model.contact
         self.core_world = np.zeros_like(b.core_vertices)
-        K.world_vertices(
-            self.pos, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world
-        )
+        world_vertices(self.pos, b.piece_block, b.vertex_offsets, b.core_vertices, self.core_world)
         self.pad = b.rounding + c.tolerance + 0.5 * c.margin
         self.is_large, self.cell = piece_grid(b, self.pad)
         self.piece_free = (b.kind == FREE)[b.piece_block]
@@ -125,38 +129,38 @@ class DemSolver(Solver):
         self.buf = ContactBuffer.empty(6 * b.n_pieces + 16)
         self.new = ContactBuffer.empty(6 * b.n_pieces + 16)
         # --- scalars -------------------------------------------------------------------
-        self.sim = np.zeros(K.N_SIM)
-        self.sim[K.S_DT] = self.dt
-        self.sim[K.S_DT_PREV] = self.dt
-        self.isim = np.zeros(K.N_ISIM, np.int64)
-        self.isim[K.I_REBUILD] = 1
-        self.acc = np.zeros(K.N_ACC)
-        self.cfg = np.zeros(K.N_CFG)
+        self.sim = np.zeros(S.N_SIM)
+        self.sim[S.S_DT] = self.dt
+        self.sim[S.S_DT_PREV] = self.dt
+        self.isim = np.zeros(S.N_ISIM, np.int64)
+        self.isim[S.I_REBUILD] = 1
+        self.acc = np.zeros(S.N_ACC)
+        self.cfg = np.zeros(S.N_CFG)
         if model.gravity is not None:
-            self.cfg[K.C_GX], self.cfg[K.C_GY] = model.gravity
-            self.cfg[K.C_HAS_GRAVITY] = 1.0
-        self.cfg[K.C_DAMPING] = solver.local_damping
-        self.cfg[K.C_MARGIN] = c.margin
-        self.cfg[K.C_TOL] = c.tolerance
-        self.cfg[K.C_RATIO] = solver.unbalanced_ratio
-        self.cfg[K.C_QUASI_STATIC] = 1.0 if solver.mode == "quasi-static" else 0.0
-        self.cfg[K.C_OVL_LIMIT] = 0.5
-        self.cfg[K.C_CELL] = self.cell
-        self.cfg[K.C_NORMAL_DAMPING] = model.scene.contact.normal_damping
+            self.cfg[S.C_GX], self.cfg[S.C_GY] = model.gravity
+            self.cfg[S.C_HAS_GRAVITY] = 1.0
+        self.cfg[S.C_DAMPING] = solver.local_damping
+        self.cfg[S.C_MARGIN] = c.margin
+        self.cfg[S.C_TOL] = c.tolerance
+        self.cfg[S.C_RATIO] = solver.unbalanced_ratio
+        self.cfg[S.C_QUASI_STATIC] = 1.0 if solver.mode == "quasi-static" else 0.0
+        self.cfg[S.C_OVL_LIMIT] = 0.5
+        self.cfg[S.C_CELL] = self.cell
+        self.cfg[S.C_NORMAL_DAMPING] = model.scene.contact.normal_damping
         # Face contacts share a spring bed (contact/face.py), except in scenes with bonds
         # (dynamic RBSM): their hand-over energy is booked per end contact.
-        self.cfg[K.C_FACES] = 0.0 if model.bonds is not None else 1.0
+        self.cfg[S.C_FACES] = 0.0 if model.bonds is not None else 1.0
         self.kinetic0 = 0.5 * float(np.sum(self.mass3[free] * self.vel[free] ** 2))
-        self.cfg[K.C_KINETIC0] = self.kinetic0
-        self.cfg[K.C_KE_FACTOR] = K.KE_FACTOR
+        self.cfg[S.C_KINETIC0] = self.kinetic0
+        self.cfg[S.C_KE_FACTOR] = S.KE_FACTOR
         # Σ m size² of the free blocks, for the kinetic-energy floor ½ Σ m (1e-9 size / Δt)².
         self._m_size2 = float(np.sum(b.mass[free] * self.size[free] ** 2))
         # Scratch of run_chunk: the state at the start of the current step (undo on failure).
         self.bak = np.zeros((3, nb, 3))
-        self.acc_bak = np.zeros(K.N_ACC)
-        self.diag = np.zeros(K.N_DIAG)
+        self.acc_bak = np.zeros(S.N_ACC)
+        self.diag = np.zeros(S.N_DIAG)
         # Water and bolt loads (rockdem.interactions): dummies with their flags off when absent.
-        self.loads = L.build_load_arrays(model, K.KE_FACTOR)
+        self.loads = L.build_load_arrays(model, S.KE_FACTOR)
         self.lacc = self.loads.lacc
         self.bolt_state = self.loads.bolt_state
         # Plastic elongation of each bolt at the start of the run (a settled start may have
@@ -169,7 +173,7 @@ class DemSolver(Solver):
         self._chunk_steps = 64
         self.compute_seconds = 0.0
         # Chatter statistics per block (dem.state.N_CHAT) and the report of the start.
-        self.chat = np.zeros((nb, K.N_CHAT), np.int64)
+        self.chat = np.zeros((nb, S.N_CHAT), np.int64)
         self.start_info: dict = {"start": "as-placed", "requested": "as-placed"}
         self._pack()
         self._check_initial_contacts()
@@ -178,15 +182,15 @@ class DemSolver(Solver):
         """The kernels' argument tuples of the fixed-shape arrays (rockdem.solvers.dem.state),
         built once: they hold references, and these arrays are only ever written in place."""
         m = self.model
-        self._state = K.pack_state(
+        self._state = S.pack_state(
             self.sim, self.isim, self.acc, self.pos, self.vel, self.vmid, self.frc,
             self.ref_pos, self.pos0, self.core_world, self.chat,
         )  # fmt: skip
         self._blocks = self.pack_blocks(m.blocks.kind)
-        self._laws = K.pack_laws(m.pair_joint, m.joint_law, m.params)
+        self._laws = S.pack_laws(m.pair_joint, m.joint_law, m.params)
         mo = m.motion
-        self._motion = K.pack_motion(mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative)
-        self._undo = K.pack_undo(self.bak, self.acc_bak, self.diag)
+        self._motion = S.pack_motion(mo.block, mo.kind, mo.offsets, mo.table, mo.cumulative)
+        self._undo = S.pack_undo(self.bak, self.acc_bak, self.diag)
         self._loads = self.loads.arrays()
 
     def pack_blocks(self, kind: np.ndarray) -> tuple:
@@ -194,7 +198,7 @@ class DemSolver(Solver):
         block kinds ``kind`` (n_blocks,) — the model's, or the settle's with held blocks."""
         b = self.model.blocks
         piece_free = self.piece_free if kind is b.kind else (kind == FREE)[b.piece_block]
-        return K.pack_blocks(
+        return S.pack_blocks(
             self.mass3, self.inv_m, kind, b.radius, self.size, b.piece_block, b.vertex_offsets,
             b.core_vertices, b.rounding, b.edge_joint, b.material, piece_free, self.is_large,
             self.pad,
@@ -245,11 +249,11 @@ class DemSolver(Solver):
     # ------------------------------------------------------------------ stepping
     @property
     def time(self) -> float:
-        return float(self.sim[K.S_TIME])
+        return float(self.sim[S.S_TIME])
 
     @property
     def steps(self) -> int:
-        return int(self.isim[K.I_STEP])
+        return int(self.isim[S.I_STEP])
 
     def advance(
         self,
@@ -268,7 +272,7 @@ class DemSolver(Solver):
         max_dt : float, optional
             Step bound for this interval instead of Δt.
         pause_step : int, optional
-            Return :data:`~rockdem.solvers.dem.kernels.PAUSED` once ``steps`` reaches this
+            Return :data:`~rockdem.core.codes.PAUSED` once ``steps`` reaches this
             count before ``t_target`` (chunks end exactly there).
         pause_wall : float, optional
             Return ``PAUSED`` at the first chunk boundary after this ``time.perf_counter()``
@@ -278,18 +282,18 @@ class DemSolver(Solver):
         if self._remaining == 0 or self._target != t_target:
             span = t_target - self.time
             if span <= 1e-12 * max(1.0, t_target):
-                return K.OK
+                return codes.OK
             n = max(1, math.ceil(span / (max_dt or self.dt) * (1.0 - 1e-12)))
-            self.sim[K.S_DT] = span / n
+            self.sim[S.S_DT] = span / n
             self._target = t_target
             self._remaining = n
-        dt = float(self.sim[K.S_DT])
-        self.cfg[K.C_KE_FLOOR] = 0.5 * self._m_size2 * (K.KE_FLOOR_SPEED / dt) ** 2
+        dt = float(self.sim[S.S_DT])
+        self.cfg[S.C_KE_FLOOR] = 0.5 * self._m_size2 * (S.KE_FLOOR_SPEED / dt) ** 2
         t_start = wallclock.perf_counter()
-        status = K.OK
+        status = codes.OK
         while self._remaining > 0:
             if pause_step is not None and self.steps >= pause_step:
-                status = K.PAUSED
+                status = codes.PAUSED
                 break
             chunk = self._remaining
             if pause_step is not None:
@@ -303,14 +307,14 @@ class DemSolver(Solver):
             self._remaining -= done
             if self._grow(status):
                 pass
-            elif status != K.OK:
+            elif status != codes.OK:
                 break
-            status = K.OK
+            status = codes.OK
             if pause_wall is not None and done > 0:
                 per_step = (wallclock.perf_counter() - t_chunk) / done
                 self._chunk_steps = int(min(max(CHUNK_SECONDS / max(per_step, 1e-9), 16), 1 << 30))
                 if self._remaining > 0 and wallclock.perf_counter() >= pause_wall:
-                    status = K.PAUSED
+                    status = codes.PAUSED
                     break
         self.compute_seconds += wallclock.perf_counter() - t_start
         return status
@@ -321,10 +325,10 @@ class DemSolver(Solver):
         ``motion`` (:func:`rockdem.solvers.dem.state.pack_motion`) replace the model's block
         kinds and motion tables (the settle holds blocks and driven boundaries). The growable
         buffers (contacts, pairs, grid scratch) are packed here: a grown one replaces the old."""
-        status, swapped = K.run_chunk(
+        status, swapped = run_chunk(
             n_steps, self.cfg, self._state, self._blocks if blocks is None else blocks,
             self._laws, self.buf.arrays(), self.new.arrays(),
-            K.pack_grid(self.boxes, self.pairs, self.scratch), self._undo,
+            S.pack_grid(self.boxes, self.pairs, self.scratch), self._undo,
             self._motion if motion is None else motion, self._loads, self.bonds.arrays,
         )  # fmt: skip
         if swapped:
@@ -333,14 +337,14 @@ class DemSolver(Solver):
 
     def _grow(self, status: int) -> bool:
         """Grow the buffer a chunk reported full; False when ``status`` is no overflow."""
-        if status == K.CONTACT_OVERFLOW:
-            needed = int(self.isim[K.I_NEEDED])
-            self.buf = self.buf.grown(needed, int(self.isim[K.I_NCONT]))
+        if status == codes.CONTACT_OVERFLOW:
+            needed = int(self.isim[S.I_NEEDED])
+            self.buf = self.buf.grown(needed, int(self.isim[S.I_NCONT]))
             self.new = self.new.grown(needed, 0)
-        elif status == K.PAIR_OVERFLOW:
-            self.pairs = np.zeros((int(1.5 * self.isim[K.I_NEEDED]) + 16, 2), np.int64)
-        elif status == K.SCRATCH_OVERFLOW:
-            self.scratch = np.zeros((int(self.isim[K.I_NEEDED]) + 16, 4), np.int64)
+        elif status == codes.PAIR_OVERFLOW:
+            self.pairs = np.zeros((int(1.5 * self.isim[S.I_NEEDED]) + 16, 2), np.int64)
+        elif status == codes.SCRATCH_OVERFLOW:
+            self.scratch = np.zeros((int(self.isim[S.I_NEEDED]) + 16, 4), np.int64)
         else:
             return False
         return True
@@ -355,8 +359,8 @@ class DemSolver(Solver):
         the force array are rewritten before they are read in every step and are not state.
         """
         b = self.model.blocks
-        nc = int(self.isim[K.I_NCONT])
-        npairs = int(self.isim[K.I_NPAIRS])
+        nc = int(self.isim[S.I_NCONT])
+        npairs = int(self.isim[S.I_NPAIRS])
         return {
             "state_version": STATE_VERSION,
             "method": self.method,
@@ -369,11 +373,7 @@ class DemSolver(Solver):
             "interval_target": float(self._target),
             "interval_remaining": int(self._remaining),
             **{name: getattr(self, name).copy() for name in _FIXED_ARRAYS},
-            "pairs": self.pairs[:npairs].copy(),
-            "cint": self.buf.cint[:nc].copy(),
-            "cgeo": self.buf.cgeo[:nc].copy(),
-            "chist": self.buf.chist[:nc].copy(),
-            "cflag": self.buf.cflag[:nc].copy(),
+            **contact_rows_state(self.buf, self.pairs, nc, npairs),
             "start_info": json.dumps(self.start_info),
             **self.bonds.checkpoint_state(self.steps),
         }
@@ -396,25 +396,12 @@ class DemSolver(Solver):
         reader = StateReader(state, self.method, STATE_VERSION, sizes)
         scalar, array = reader.scalar, reader.array
         fixed = reader.like(self, _FIXED_ARRAYS)
-        nc = int(fixed["isim"][K.I_NCONT])
-        npairs = int(fixed["isim"][K.I_NPAIRS])
-        pairs = array("pairs", (npairs, 2), np.int64)
-        rows = {
-            "cint": array("cint", (nc, N_CINT), np.int64),
-            "cgeo": array("cgeo", (nc, N_CGEO), np.float64),
-            "chist": array("chist", (nc, N_CHIST), np.float64),
-            "cflag": array("cflag", (nc, N_CFLAG), np.int8),
-        }
+        nc = int(fixed["isim"][S.I_NCONT])
+        npairs = int(fixed["isim"][S.I_NPAIRS])
+        pairs, rows = read_contact_rows(array, nc, npairs)
         for name, a in fixed.items():
             getattr(self, name)[...] = a
-        if npairs > len(self.pairs):
-            self.pairs = np.zeros((int(1.5 * npairs) + 16, 2), np.int64)
-        self.pairs[:npairs] = pairs
-        if nc > self.buf.capacity:
-            self.buf = self.buf.grown(nc, 0)
-            self.new = self.new.grown(nc, 0)
-        for name, a in rows.items():
-            getattr(self.buf, name)[:nc] = a
+        put_contact_rows(self, pairs, rows, self._grow_both)
         self.dt = scalar("dt")
         self.kinetic0 = scalar("kinetic0")
         self.compute_seconds = scalar("compute_seconds")
@@ -434,7 +421,7 @@ class DemSolver(Solver):
 
     def contacts(self) -> dict:
         """Current contacts as arrays (point, normal, force, gap, length, state)."""
-        return contact_arrays(self.buf, int(self.isim[K.I_NCONT]))
+        return contact_arrays(self.buf, int(self.isim[S.I_NCONT]))
 
     ledger = report.ledger
     chatter = report.chatter

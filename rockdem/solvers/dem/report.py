@@ -12,28 +12,31 @@ import math
 
 import numpy as np
 
+from rockdem.core import codes
 from rockdem.interactions import loads as L
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.common import bolt_force_table
+from rockdem.solvers.dem import state as S
+from rockdem.solvers.dem.forces import contact_elastic_energy
 
 
 def failure_message(self, status: int) -> str:
     """What happened, naming the block or the contact's two blocks; the solver holds the
     last good state (the start of the failing step)."""
     b = self.model.blocks
-    ia, ib = int(self.isim[K.I_BAD]), int(self.isim[K.I_BAD2])
+    ia, ib = int(self.isim[S.I_BAD]), int(self.isim[S.I_BAD2])
     name_a = b.names[ia] if 0 <= ia < b.n_blocks else "?"
     name_b = b.names[ib] if 0 <= ib < b.n_blocks else "?"
     t = self.time
     when = f"at t = {t:.6g} s (step {self.steps})"
     dt_info = (
-        f"dt = {float(self.sim[K.S_DT]):.3g} s, dt/dt_crit = "
-        f"{float(self.sim[K.S_DT]) / self.dt_crit:.3g}"
+        f"dt = {float(self.sim[S.S_DT]):.3g} s, dt/dt_crit = "
+        f"{float(self.sim[S.S_DT]) / self.dt_crit:.3g}"
         if math.isfinite(self.dt_crit)
-        else f"dt = {float(self.sim[K.S_DT]):.3g} s"
+        else f"dt = {float(self.sim[S.S_DT]):.3g} s"
     )
-    value = float(self.diag[K.D_VALUE])
-    limit = float(self.diag[K.D_LIMIT])
-    if status == K.NO_LAW:
+    value = float(self.diag[S.D_VALUE])
+    limit = float(self.diag[S.D_LIMIT])
+    if status == codes.NO_LAW:
         ma = self.model.material_names[b.material[ia]]
         mb = self.model.material_names[b.material[ib]]
         return (
@@ -41,7 +44,7 @@ def failure_message(self, status: int) -> str:
             f"'{mb}') came into contact but no joint law applies: add a [[joint]] with "
             f"between = ['{ma}', '{mb}'] or a default joint"
         )
-    if status == K.UNSTABLE_NAN:
+    if status == codes.UNSTABLE_NAN:
         if ib >= 0 and limit == -1.0:
             return (
                 f"{when} the stress of the bond between blocks '{name_a}' and '{name_b}' is "
@@ -57,7 +60,7 @@ def failure_message(self, status: int) -> str:
             f"{when} the force or velocity of block '{name_a}' is not finite: the run is "
             f"numerically unstable ({dt_info})"
         )
-    if status == K.UNSTABLE_OVERLAP:
+    if status == codes.UNSTABLE_OVERLAP:
         start = (
             " at the start: the blocks were placed inside one another (the [contact] "
             "max_initial_overlap let it through); move them apart"
@@ -68,9 +71,9 @@ def failure_message(self, status: int) -> str:
             f"{when} the overlap between blocks '{name_a}' and '{name_b}' reached "
             f"{value:.3g} of the smaller block's size (limit {limit:g}){start}"
         )
-    if status == K.UNSTABLE_ENERGY:
+    if status == codes.UNSTABLE_ENERGY:
         what = (
-            f"reached {value:.4g} J/m, more than {K.KE_FACTOR:g} x the energy available "
+            f"reached {value:.4g} J/m, more than {S.KE_FACTOR:g} x the energy available "
             "(initial kinetic + initial elastic + potential energy released + boundary "
             f"work, limit {limit:.4g} J/m)"
             if math.isfinite(value)
@@ -89,8 +92,8 @@ def energy(self) -> dict:
     # The contacts' elastic energy is a function of their current state, evaluated here
     # (not in every step: benchmarks/law_cost.py).
     b = self.buf
-    a[K.A_ELASTIC] = K.contact_elastic_energy(
-        int(self.isim[K.I_NCONT]),
+    a[S.A_ELASTIC] = contact_elastic_energy(
+        int(self.isim[S.I_NCONT]),
         b.cint,
         b.cgeo,
         b.chist,
@@ -99,17 +102,17 @@ def energy(self) -> dict:
         self.model.params,
         self.size,
         self.model.contact.tolerance,
-        bool(self.cfg[K.C_FACES]),
+        bool(self.cfg[S.C_FACES]),
     )
-    e0 = float(a[K.A_ELASTIC0])
+    e0 = float(a[S.A_ELASTIC0])
     terms = {
-        "kinetic": float(a[K.A_KINETIC]),
-        "potential": float(a[K.A_POTENTIAL]),
-        "elastic": float(a[K.A_ELASTIC]),
-        "friction_dissipated": float(a[K.A_FRICTION]),
-        "damping_dissipated": float(a[K.A_DAMPING]),
-        "contact_damping_dissipated": float(a[K.A_VISCOUS]),
-        "boundary_work": float(a[K.A_BOUNDARY]),
+        "kinetic": float(a[S.A_KINETIC]),
+        "potential": float(a[S.A_POTENTIAL]),
+        "elastic": float(a[S.A_ELASTIC]),
+        "friction_dissipated": float(a[S.A_FRICTION]),
+        "damping_dissipated": float(a[S.A_DAMPING]),
+        "contact_damping_dissipated": float(a[S.A_VISCOUS]),
+        "boundary_work": float(a[S.A_BOUNDARY]),
         "initial_kinetic": self.kinetic0,
         "initial_elastic": e0,
         **self.bonds.energy_terms(self.steps),
@@ -185,20 +188,10 @@ def bolt_forces(self) -> dict:
     """Per bolt (by name): axial and shear force (N per bolt) and plastic elongation (m)."""
     from rockdem.interactions.bolts import BS_DP, BS_DP_TRIAL, BS_N, BS_S, BS_STEP
 
-    bolts = self.model.bolts
-    if bolts is None:
-        return {}
     st = self.bolt_state
     # The last completed step's trial state is the current one (committed at the next step).
     current = np.where(st[:, BS_STEP] == self.steps - 1, st[:, BS_DP_TRIAL], st[:, BS_DP])
-    return {
-        name: {
-            "axial_force": float(st[i, BS_N] * bolts.spacing[i]),
-            "shear_force": float(st[i, BS_S] * bolts.spacing[i]),
-            "plastic_elongation": float(current[i] - self.bolt_dp0[i]),
-        }
-        for i, name in enumerate(bolts.names)
-    }
+    return bolt_force_table(self.model.bolts, st[:, BS_N], st[:, BS_S], current - self.bolt_dp0)
 
 
 def ledger(self) -> dict:
@@ -208,12 +201,12 @@ def ledger(self) -> dict:
         "dt_crit": self.dt_crit,
         "dt_ratio": self.dt / self.dt_crit if math.isfinite(self.dt_crit) else 0.0,
         "dt_safety": self.model.scene.solver.dt_safety,
-        "max_contacts": int(self.isim[K.I_MAXCONT]),
-        "contact_updates": int(self.isim[K.I_UPDATES]),
-        "pair_rebuilds": int(self.isim[K.I_NREBUILDS]),
-        "max_overlap_to_size": float(self.acc[K.A_MAX_OVL_SIZE]),
-        "max_overlap_to_length": float(self.acc[K.A_MAX_OVL_LEN]),
-        "unbalanced_ratio": float(self.acc[K.A_RATIO]),
+        "max_contacts": int(self.isim[S.I_MAXCONT]),
+        "contact_updates": int(self.isim[S.I_UPDATES]),
+        "pair_rebuilds": int(self.isim[S.I_NREBUILDS]),
+        "max_overlap_to_size": float(self.acc[S.A_MAX_OVL_SIZE]),
+        "max_overlap_to_length": float(self.acc[S.A_MAX_OVL_LEN]),
+        "unbalanced_ratio": float(self.acc[S.A_RATIO]),
         **({"bolts": self.bolt_forces()} if self.model.bolts is not None else {}),
         **self.bonds.ledger(self.steps),
         "start": dict(self.start_info),
@@ -244,25 +237,25 @@ def chatter(self) -> dict:
 
     ch = self.chat
     steps = max(self.steps, 1)
-    tracked = ch[:, K.CH_TRACKED] != 0
-    flights = ch[:, K.CH_FLIGHTS]
-    air = ch[:, K.CH_FLIGHT_STEPS]
+    tracked = ch[:, S.CH_TRACKED] != 0
+    flights = ch[:, S.CH_FLIGHTS]
+    air = ch[:, S.CH_FLIGHT_STEPS]
     mean = np.where(flights > 0, air / np.maximum(flights, 1), 0.0)
     short = tracked & (flights >= CHATTER_MIN_FLIGHTS) & (mean <= CHATTER_FLIGHT_STEPS)
     share = np.where(short, air / steps, 0.0)
     k = int(np.argmax(share)) if len(share) else 0
-    closed0 = float(self.acc[K.A_CLOSED0])
-    cap = float(self.acc[K.A_SLIDE_CAPACITY])
-    fr = float(self.acc[K.A_SLIDE_FRICTION])
-    sliding_ok = cap > 0.0 and float(self.acc[K.A_SLIDE_STEPS]) >= CHATTER_MIN_SLIDING
+    closed0 = float(self.acc[S.A_CLOSED0])
+    cap = float(self.acc[S.A_SLIDE_CAPACITY])
+    fr = float(self.acc[S.A_SLIDE_FRICTION])
+    sliding_ok = cap > 0.0 and float(self.acc[S.A_SLIDE_STEPS]) >= CHATTER_MIN_SLIDING
     return {
         "tracked_blocks": int(np.sum(tracked)),
         "flight_share": float(share[k]) if len(share) else 0.0,
         "flight_block": self.model.blocks.names[k] if len(share) and share[k] > 0 else None,
         "flights": int(flights[k]) if len(share) else 0,
         "mean_flight_steps": float(mean[k]) if len(share) else 0.0,
-        "openings": int(self.acc[K.A_OPENINGS]),
-        "opening_rate": float(self.acc[K.A_OPENINGS]) / (closed0 * steps) if closed0 > 0 else 0.0,
+        "openings": int(self.acc[S.A_OPENINGS]),
+        "opening_rate": float(self.acc[S.A_OPENINGS]) / (closed0 * steps) if closed0 > 0 else 0.0,
         "sliding_friction_ratio": fr / cap if sliding_ok else None,
     }
 

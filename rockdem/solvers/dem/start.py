@@ -59,11 +59,12 @@ import math
 
 import numpy as np
 
+from rockdem.core import codes
 from rockdem.core.layout import CI_BLOCK_A, CI_BLOCK_B
 from rockdem.geometry.blocks import FIXED, FREE
 from rockdem.interactions.bolts import BS_DP, BS_DP_TRIAL, BS_STEP, BS_W, BS_W_TRIAL
 from rockdem.scene import START_CHOICES
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem import state as S
 
 #: Local damping of the settle (Cundall's default for static solutions).
 SETTLE_DAMPING = 0.8
@@ -89,7 +90,7 @@ SLIP_NORMAL_DAMPING = 0.5
 
 def _no_motion() -> tuple:
     """Motion tuple of the kernels without driven blocks (:func:`.state.pack_motion`)."""
-    return K.pack_motion(
+    return S.pack_motion(
         np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((1, 3)),
         np.zeros((1, 2)),
     )  # fmt: skip
@@ -166,24 +167,24 @@ def equilibrate(
     moving = kind == FREE
     limit = solver.model.contact.tolerance if move_limit is None else move_limit
     before = solver.checkpoint_state()
-    keys = (K.C_DAMPING, K.C_QUASI_STATIC, K.C_RATIO, K.C_LOCK, K.C_NORMAL_DAMPING)
+    keys = (S.C_DAMPING, S.C_QUASI_STATIC, S.C_RATIO, S.C_LOCK, S.C_NORMAL_DAMPING)
     saved = {i: float(solver.cfg[i]) for i in keys}
     if normal_damping is not None:
-        solver.cfg[K.C_NORMAL_DAMPING] = normal_damping
-    solver.cfg[K.C_DAMPING] = damping
-    solver.cfg[K.C_QUASI_STATIC] = 1.0
-    solver.cfg[K.C_RATIO] = ratio
-    solver.cfg[K.C_LOCK] = 1.0 if lock_friction else 0.0
+        solver.cfg[S.C_NORMAL_DAMPING] = normal_damping
+    solver.cfg[S.C_DAMPING] = damping
+    solver.cfg[S.C_QUASI_STATIC] = 1.0
+    solver.cfg[S.C_RATIO] = ratio
+    solver.cfg[S.C_LOCK] = 1.0 if lock_friction else 0.0
     solver.vel[:] = 0.0
     solver.vmid[:] = 0.0
-    solver.sim[K.S_DT] = solver.dt
-    solver.sim[K.S_DT_PREV] = solver.dt
-    solver.cfg[K.C_KE_FLOOR] = 0.5 * solver._m_size2 * (K.KE_FLOOR_SPEED / solver.dt) ** 2
-    solver.isim[K.I_REBUILD] = 1
+    solver.sim[S.S_DT] = solver.dt
+    solver.sim[S.S_DT_PREV] = solver.dt
+    solver.cfg[S.C_KE_FLOOR] = 0.5 * solver._m_size2 * (S.KE_FLOOR_SPEED / solver.dt) ** 2
+    solver.isim[S.I_REBUILD] = 1
     motion = _no_motion()
     blocks = solver.pack_blocks(kind)
     step0 = solver.steps
-    updates0 = int(solver.isim[K.I_UPDATES])
+    updates0 = int(solver.isim[S.I_UPDATES])
     try:
         converged, gave_up, moved = _settle(
             solver, blocks, motion, moving, limit, max_steps, mechanism_check
@@ -194,8 +195,8 @@ def equilibrate(
     report = {
         "converged": converged,
         "steps": solver.steps - step0,
-        "contact_updates": int(solver.isim[K.I_UPDATES]) - updates0,
-        "unbalanced_ratio": float(solver.acc[K.A_RATIO]),
+        "contact_updates": int(solver.isim[S.I_UPDATES]) - updates0,
+        "unbalanced_ratio": float(solver.acc[S.A_RATIO]),
         "max_displacement": moved,
         "gave_up": gave_up,
     }
@@ -228,10 +229,12 @@ def _settle(solver, blocks, motion, moving, limit, max_steps, mechanism_check):
         moved = float(
             np.max(np.hypot(d[:, 0], d[:, 1]) + b.radius[moving] * np.abs(d[:, 2]), initial=0.0)
         )
-        if status == K.EQUILIBRIUM or (status == K.OK and float(solver.acc[K.A_MAX_UNBAL]) == 0.0):
+        if status == codes.EQUILIBRIUM or (
+            status == codes.OK and float(solver.acc[S.A_MAX_UNBAL]) == 0.0
+        ):
             converged = True
             break
-        if status != K.OK:
+        if status != codes.OK:
             gave_up = solver.failure_message(status)
             break
         if moved > limit:
@@ -241,7 +244,7 @@ def _settle(solver, blocks, motion, moving, limit, max_steps, mechanism_check):
             )
             break
         chunks += 1
-        ke = float(solver.acc[K.A_KINETIC])
+        ke = float(solver.acc[S.A_KINETIC])
         rises = rises + 1 if (chunks > SETTLE_WARMUP and ke > ke_last) else 0
         ke_last = ke
         if mechanism_check and rises >= KE_RISES:
@@ -261,13 +264,13 @@ def release(solver) -> None:
     s.vel[:] = s.model.velocity0
     s.vmid[:] = s.model.velocity0
     s.pos0[:] = s.pos[:, :2]
-    s.sim[K.S_TIME] = 0.0
-    s.sim[K.S_DT] = s.dt
-    s.sim[K.S_DT_PREV] = s.dt
+    s.sim[S.S_TIME] = 0.0
+    s.sim[S.S_DT] = s.dt
+    s.sim[S.S_DT_PREV] = s.dt
     last = s.steps - 1
-    for i in (K.I_STEP, K.I_NREBUILDS, K.I_MAXCONT, K.I_UPDATES, K.I_BAD, K.I_BAD2, K.I_NEEDED):
+    for i in (S.I_STEP, S.I_NREBUILDS, S.I_MAXCONT, S.I_UPDATES, S.I_BAD, S.I_BAD2, S.I_NEEDED):
         s.isim[i] = 0
-    s.isim[K.I_REBUILD] = 1
+    s.isim[S.I_REBUILD] = 1
     s.acc[:] = 0.0
     s.chat[:] = 0
     s.lacc[:] = 0.0

@@ -1,7 +1,7 @@
 """Bonds in the explicit DEM solver (dynamic RBSM): the bond tuple and its bookkeeping.
 
 :class:`DemBonds` builds, once per run, the struct-of-arrays tuple that
-:func:`rockdem.solvers.dem.kernels.run_chunk` hands to
+:func:`rockdem.solvers.dem.step.run_chunk` hands to
 :func:`rockdem.solvers.rbsm.kernels.bond_step` (one call per step, right after the contact
 forces) and to the contact loop (which skips the contacts of block pairs whose bond is not yet
 broken). A scene without ``[[bond]]`` gets the same tuple with zero points, so the compiled

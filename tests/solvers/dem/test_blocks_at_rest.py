@@ -13,10 +13,10 @@ from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.contact.face import face_forces
+from rockdem.core import codes
 from rockdem.core.errors import SceneError
 from rockdem.model.model import build_model
 from rockdem.scene.toml import scene_from_dict
-from rockdem.solvers.dem import kernels as K
 from rockdem.solvers.dem.driver import DemSolver
 
 L1 = L2 = 1.0  # m: the two end contacts of a face of D = 2 m
@@ -176,7 +176,7 @@ def test_only_supported_blocks_are_settled():
     fly_k = solver.model.blocks.names.index("fly")
     assert solver.pos[fly_k, 1] == pytest.approx(2.5, abs=1e-15)  # not moved by the settle
     assert solver.time == 0.0 and solver.steps == 0
-    assert solver.advance(0.2) == K.OK
+    assert solver.advance(0.2) == codes.OK
     # Free fall from rest in the leapfrog (v(−Δt/2) = 0, first step Δt̄ = (Δt_prev + Δt)/2):
     # y_n − y_0 = −g Δt (n Δt̄ + Δt n (n − 1) / 2).
     n = solver.steps

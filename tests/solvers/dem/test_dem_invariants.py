@@ -12,10 +12,12 @@ import pytest
 from helpers import block, coulomb, rect, scene
 
 import rockdem
+from rockdem.core import codes
 from rockdem.core.layout import CG_GAP, CG_LEN, CG_NX, CG_NY, CI_PAIR, CI_VERTEX
 from rockdem.model.model import build_model
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem import state as S
 from rockdem.solvers.dem.driver import DemSolver
+from rockdem.solvers.dem.integrate import world_vertices
 
 
 def _pile():
@@ -37,9 +39,7 @@ def _contacts(blocks, angle=0.0, shift=(0.0, 0.0)):
     solver.pos[:, :2] = solver.pos[:, :2] @ rot.T + np.asarray(shift)
     solver.pos[:, 2] += angle
     b = solver.model.blocks
-    K.world_vertices(
-        solver.pos, b.piece_block, b.vertex_offsets, b.core_vertices, solver.core_world
-    )
+    world_vertices(solver.pos, b.piece_block, b.vertex_offsets, b.core_vertices, solver.core_world)
     n = solver._detect_now()
     return solver.new.cint[:n].copy(), solver.new.cgeo[:n].copy(), rot
 
@@ -97,8 +97,8 @@ def test_newton_third_law_and_momentum_in_a_collision():
         return p, L
 
     p0, L0 = momenta()
-    assert solver.advance(0.06) == K.OK
-    assert solver.isim[K.I_MAXCONT] >= 1, "the blocks must have collided"
+    assert solver.advance(0.06) == codes.OK
+    assert solver.isim[S.I_MAXCONT] >= 1, "the blocks must have collided"
     p1, L1 = momenta()
     np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-9 * np.abs(p0).max())
     # Angular momentum with half-step velocities and positions at integer steps agrees to
@@ -180,11 +180,11 @@ def test_contact_history_survives_redetection():
         joints=[coulomb(friction=phi, kn=1e9, ks=1e9)],
     )
     solver = DemSolver(build_model(sc))
-    assert solver.advance(0.8) == K.OK
+    assert solver.advance(0.8) == codes.OK
     d = solver.pos[1, 0] - solver.pos0[1, 0]
     assert d == pytest.approx(v0**2 / (2 * mu * 9.81), rel=0.01)
-    assert solver.isim[K.I_NREBUILDS] > 20
-    n = int(solver.isim[K.I_NCONT])
+    assert solver.isim[S.I_NREBUILDS] > 20
+    n = int(solver.isim[S.I_NCONT])
     assert n == 2
     # us is measured along the tangent t = (-ny, nx) = -x here: the block moved by +d.
     np.testing.assert_allclose(-solver.buf.chist[:n, 2], d, rtol=0.01)
@@ -198,7 +198,7 @@ def _column_solver(dt_factor):
     solver.dt = dt_factor * solver.dt_crit
     status = solver.advance(5000 * solver.dt)
     # Above the bound the run is stopped by the runaway-kinetic-energy check (issue 7).
-    assert status == (K.OK if dt_factor <= 1.0 else K.UNSTABLE_ENERGY)
+    assert status == (codes.OK if dt_factor <= 1.0 else codes.UNSTABLE_ENERGY)
     return solver
 
 

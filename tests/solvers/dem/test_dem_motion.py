@@ -10,8 +10,9 @@ from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.contact.buffers import ContactBuffer
+from rockdem.core import codes
 from rockdem.model.model import build_model
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem import state as S
 from rockdem.solvers.dem.driver import DemSolver
 
 G = 9.81
@@ -79,7 +80,7 @@ def test_buffer_overflow_is_recovered_identically():
     tiny.new = ContactBuffer.empty(1)
     tiny.pairs = np.zeros((1, 2), np.int64)
     tiny.scratch = np.zeros((1, 4), np.int64)
-    assert ample.advance(0.05) == K.OK
-    assert tiny.advance(0.05) == K.OK
-    assert tiny.buf.capacity >= ample.isim[K.I_MAXCONT] > 10
+    assert ample.advance(0.05) == codes.OK
+    assert tiny.advance(0.05) == codes.OK
+    assert tiny.buf.capacity >= ample.isim[S.I_MAXCONT] > 10
     np.testing.assert_array_equal(tiny.pos, ample.pos)

@@ -23,6 +23,7 @@ from helpers import block, coulomb, rect, scene
 
 import rockdem
 from rockdem.cli import main
+from rockdem.core import codes
 from rockdem.core.errors import RockdemError, SceneError
 from rockdem.core.layout import CG_GAP
 from rockdem.io.checkpoint import (
@@ -37,7 +38,8 @@ from rockdem.model.model import build_model
 from rockdem.runner import runner
 from rockdem.runner.runner import EXECUTION_FIELDS
 from rockdem.solvers import make_solver
-from rockdem.solvers.dem import kernels as K
+from rockdem.solvers.dem import state as S
+from rockdem.solvers.dem.step import UNSTABLE
 
 CASES = Path(__file__).resolve().parents[3] / "cases"
 
@@ -91,16 +93,16 @@ def test_pausing_never_changes_the_results():
     same state bit for bit as one uninterrupted advance (chunk boundaries are exact)."""
     sc = _stack(duration=0.05, joints=[coulomb(friction=20.0)])
     ref = make_solver(build_model(sc))
-    assert ref.advance(0.05) == K.OK
+    assert ref.advance(0.05) == codes.OK
     by_steps = make_solver(build_model(sc))
     n_pauses = 0
-    while (st := by_steps.advance(0.05, pause_step=by_steps.steps + 7)) == K.PAUSED:
+    while (st := by_steps.advance(0.05, pause_step=by_steps.steps + 7)) == codes.PAUSED:
         n_pauses += 1
-    assert st == K.OK and n_pauses > 10
+    assert st == codes.OK and n_pauses > 10
     by_wall = make_solver(build_model(sc))
-    while (st := by_wall.advance(0.05, pause_wall=0.0)) == K.PAUSED:
+    while (st := by_wall.advance(0.05, pause_wall=0.0)) == codes.PAUSED:
         pass
-    assert st == K.OK
+    assert st == codes.OK
     for s in (by_steps, by_wall):
         _assert_same_state(ref.checkpoint_state(), s.checkpoint_state())
 
@@ -116,12 +118,12 @@ def test_restore_state_continues_bit_for_bit_mid_interval():
     ]
     sc = scene(blocks, duration=0.3, joints=[coulomb(friction=20.0)])
     a = make_solver(build_model(sc))
-    assert a.advance(0.3, pause_step=123) == K.PAUSED
+    assert a.advance(0.3, pause_step=123) == codes.PAUSED
     state = a.checkpoint_state()
     b = make_solver(build_model(sc))
     b.restore_state(state)
-    assert a.advance(0.3) == K.OK and b.advance(0.3) == K.OK
-    assert a.isim[K.I_NREBUILDS] > 3
+    assert a.advance(0.3) == codes.OK and b.advance(0.3) == codes.OK
+    assert a.isim[S.I_NREBUILDS] > 3
     _assert_same_state(a.checkpoint_state(), b.checkpoint_state())
 
 
@@ -344,7 +346,7 @@ def _kill_resume_and_compare(path: Path, ref: Path, killed: Path, moment: str) -
         raise AssertionError(f"{where}: {err}") from None
     summary = json.loads((killed / "summary.json").read_text())
     # (isim[0] is the step counter in DEM's and DDA's layouts alike)
-    assert summary["resumed_from_step"] == at_kill.solver["isim"][K.I_STEP] > 0
+    assert summary["resumed_from_step"] == at_kill.solver["isim"][S.I_STEP] > 0
 
 
 # ------------------------------------------------------------------------------ refusals
@@ -458,10 +460,10 @@ def _assert_last_good_state(out: Path, summary: dict) -> dict:
     import meshio
 
     c = read_checkpoint(out / CHECKPOINT_FILE)
-    assert c.run["finished"] and c.run["status"] in K.UNSTABLE
+    assert c.run["finished"] and c.run["status"] in UNSTABLE
     assert c.run["message"] == summary["message"]
     s = c.solver
-    assert s["sim"][K.S_TIME] == summary["time"]
+    assert s["sim"][S.S_TIME] == summary["time"]
     for key in ("pos", "vel", "vmid", "cgeo", "chist"):
         assert np.all(np.isfinite(s[key])), key
     last = sorted((out / "frames").glob("blocks_*.vtu"))[-1]
@@ -493,12 +495,12 @@ def test_dt_far_above_critical_stops_unstable_with_last_good_state(tmp_path, mon
     s = _assert_last_good_state(tmp_path, r.summary)
     replay = make_solver(build_model(sc))
     big_dt(replay)
-    n_fail = int(s["isim"][K.I_STEP])
+    n_fail = int(s["isim"][S.I_STEP])
     assert 0 < n_fail < 100
     # Advance through the same output events as the runner, pausing at the failing step.
     for t in runner.output_times(0.05, 0.05)[1:]:
         st = replay.advance(float(t), pause_step=n_fail)
-        if st == K.PAUSED or replay.steps == n_fail:
+        if st == codes.PAUSED or replay.steps == n_fail:
             break
     assert replay.steps == n_fail
     # Equal up to the pair-list rebuild the failing step may have begun with (a function of
@@ -507,8 +509,8 @@ def test_dt_far_above_critical_stops_unstable_with_last_good_state(tmp_path, mon
     rebuild = ("ref_pos", "pairs", "isim", "compute_seconds")
     _assert_same_state(r_state, s, skip=rebuild)
     # (and the failure's diagnostics: which block(s), buffer size needed)
-    skip_i = (K.I_REBUILD, K.I_NPAIRS, K.I_NREBUILDS, K.I_BAD, K.I_BAD2, K.I_NEEDED)
-    keep = [i for i in range(K.N_ISIM) if i not in skip_i]
+    skip_i = (S.I_REBUILD, S.I_NPAIRS, S.I_NREBUILDS, S.I_BAD, S.I_BAD2, S.I_NEEDED)
+    keep = [i for i in range(S.N_ISIM) if i not in skip_i]
     assert _same_bits(r_state["isim"][keep], s["isim"][keep])
 
 

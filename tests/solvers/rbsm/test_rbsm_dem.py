@@ -21,7 +21,7 @@ from rockdem.model.model import build_model
 from rockdem.scene import Bond, Mesh
 from rockdem.solvers.accuracy import assess
 from rockdem.solvers.dem.driver import DemSolver
-from rockdem.solvers.dem.kernels import EQUILIBRIUM
+from rockdem.core.codes import EQUILIBRIUM
 from rockdem.solvers.rbsm import kernels as RK
 from rockdem.solvers.rbsm.cells import DemBonds
 from rockdem.solvers.rbsm.driver import RbsmSolver
@@ -383,14 +383,14 @@ def test_resume_of_a_bonded_run_gives_the_same_files(tmp_path, monkeypatch):
 def test_a_non_finite_bond_stress_is_named():
     """A non-finite bond stress stops the step (UNSTABLE_NAN) and the message names the bond's
     two blocks, not a joint law."""
-    from rockdem.solvers.dem import kernels as K
+    from rockdem.core import codes
 
     model = build_model(rockdem.load_scene(CASE))
     s = DemSolver(model)
-    assert s.advance(10 * s.dt) == K.OK
+    assert s.advance(10 * s.dt) == codes.OK
     s.bonds.arrays[RK.B_KN][0] = np.nan  # a corrupted stiffness: σn is NaN
-    assert s.advance(12 * s.dt) == K.UNSTABLE_NAN
-    msg = s.failure_message(K.UNSTABLE_NAN)
+    assert s.advance(12 * s.dt) == codes.UNSTABLE_NAN
+    msg = s.failure_message(codes.UNSTABLE_NAN)
     a, b = (model.blocks.names[i] for i in model.bonds.block[0])
     assert f"the stress of the bond between blocks '{a}' and '{b}' is not finite" in msg
     assert s.steps == 10  # the failing step was undone
