@@ -21,11 +21,20 @@ Figures (ns per contact-update, best of ``--rounds``):
    the law), repeated from a compiled loop on the settled wall's contacts, once at rest and
    once with every course moving 1 mm/s faster than the one below (bed joints slide);
 
-each relative to Coulomb (target ≤ 2×). Then the Coulomb wall's same figures in
+each relative to Coulomb (target ≤ 2×). About a third of the settled wall's contacts are open
+contacts within the detection tolerance (2925 of 7852 at the default size): the law's opening
+branch is part of what is measured, not only its stick and slip branches.
+
+Then the Coulomb wall's same figures in
 this working tree (after) and in a temporary git worktree of ``--before REF`` (before; default
 HEAD, i.e. the uncommitted change; e.g. ``--before 88302bb`` for the issue-11 layout), each tree
 measured by its own copy of this script in fresh processes, alternating (target: within 5 %). The
 temporary worktree is removed at the end. Nothing is asserted: the script measures and prints.
+
+On a shared machine the per-process figures fall into bands (on the 2-core machine of issue 11:
+about 75, 150, 220 and 340 ns per update for the same code, by how busy the other tenants are);
+compare minima of the same band over several rounds, and for a difference of a few percent
+compare the two kernels in one process on the same arrays, interleaved.
 """
 
 from __future__ import annotations
