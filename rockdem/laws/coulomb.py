@@ -41,6 +41,8 @@ from rockdem.laws.shear import (
     clear_shear,
     commit_return,
     commit_trial,
+    n_components,
+    shear_component,
     shear_norm,
     shear_norm_sq,
     shear_work,
@@ -132,11 +134,22 @@ def break_open(chist, cflag, c, dus, kn, ks):
     any tensile energy the bond held.
     """
     sigma_old = chist[c, CH_SN]
-    released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
-    cflag[c, CF_FAILED] = 1
-    chist[c, CH_SN] = 0.0
-    clear_shear(chist, c)
-    cflag[c, CF_STATE] = STATE_OPEN
+    if n_components(dus) == 1:
+        # The scalar form, read before any write: through the vector helpers this branch,
+        # which every open contact within the detection tolerance takes in every step, cost
+        # the 2D DEM contact loop 4 % (measured in one process, interleaved variants).
+        tau_old = chist[c, CH_TS]
+        cflag[c, CF_FAILED] = 1
+        chist[c, CH_SN] = 0.0
+        chist[c, CH_TS] = 0.0
+        cflag[c, CF_STATE] = STATE_OPEN
+        released = 0.5 * tau_old * shear_component(dus, 0) + 0.5 * tau_old * tau_old / ks
+    else:
+        released = shear_work(chist, c, dus) + spring_energy(chist, c, ks)
+        cflag[c, CF_FAILED] = 1
+        chist[c, CH_SN] = 0.0
+        clear_shear(chist, c)
+        cflag[c, CF_STATE] = STATE_OPEN
     if sigma_old < 0.0:
         released += 0.5 * sigma_old * sigma_old / kn
     return released
