@@ -1,4 +1,4 @@
-"""validation/limit_equilibrium.py (V2, V3, V4 LE utilities) runs and every gating row passes.
+"""validation/limit_equilibrium.py (V2–V5 LE utilities) runs and every gating row passes.
 
 The tolerances are pinned here too, so a row cannot be made to pass by loosening it in the
 script: 4 significant figures on the Hoek & Bray factors of safety, 0.1 % on Newmark, the
@@ -38,7 +38,7 @@ def test_tolerances_pinned():
 def test_every_gating_row_passes(capsys):
     assert le.main([]) == 0
     out = capsys.readouterr().out
-    assert "27/27 gating rows within tolerance" in out
+    assert "32/32 gating rows within tolerance" in out  # V2–V4: 27, V5 wedge: 5
     tables = le.collect()
     rows = [c for v in tables.values() for c in v]
     bad = [c for c in rows if c.gate and c.passed is not True and c.kind != "info"]
