@@ -5,6 +5,9 @@
 * :mod:`~rockdem.scene.materials`, :mod:`~rockdem.scene.joints`, :mod:`~rockdem.scene.blocks`,
   :mod:`~rockdem.scene.mesh`, :mod:`~rockdem.scene.loads`, :mod:`~rockdem.scene.solver`,
   :mod:`~rockdem.scene.output` — one module per section of the file;
+* :mod:`~rockdem.scene.scene3d` — the tables of a 3D scene (``[scene] dim = 3``): blocks,
+  domain and joint sets as polyhedra and planes (:mod:`~rockdem.scene.checks3d` their value
+  checks), :mod:`~rockdem.scene.dims` — keys and tables kept to their dimension;
 * :mod:`~rockdem.scene.stages` — the ``[[stage]]`` tables of a staged analysis;
 * :mod:`~rockdem.scene.schema` — the field tables and the one checker the sections share,
   :mod:`~rockdem.scene.checks` — the value checks behind them;
@@ -25,6 +28,7 @@ from rockdem.scene.output import (
     Output,
 )
 from rockdem.scene.scene import MAX_GRAVITY, MAX_JOINTSET_LINES, Scene, SceneInfo
+from rockdem.scene.scene3d import Block3D, Domain3D, JointSet3D, Motion3D
 from rockdem.scene.solver import (
     DDA_CG_PRECONDITIONERS,
     DDA_FIXED_BLOCKS,
@@ -67,18 +71,22 @@ __all__ = [
     "START_CHOICES",
     "YOUNG_RANGE",
     "Block",
+    "Block3D",
     "Bolt",
     "Bond",
     "Checkpoints",
     "Contact",
     "Damping",
     "Domain",
+    "Domain3D",
     "Joint",
     "JointSet",
+    "JointSet3D",
     "Load",
     "Material",
     "Mesh",
     "Motion",
+    "Motion3D",
     "Output",
     "Scene",
     "SceneInfo",

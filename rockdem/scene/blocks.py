@@ -39,12 +39,20 @@ class Motion:
     g: float = 9.81
     where: str = field(default="motion", repr=False, compare=False)
 
+    #: Numbers per table row ([t, x, y]) and components of ``direction``; the 3D motion
+    #: (rockdem.scene.scene3d.Motion3D) has one more of each. Class attributes, not fields:
+    #: the checkpoint fingerprint hashes the fields only.
+    _WIDTH = 3
+    _ROW = "[t, x, y]"
+    _DIRECTION = "[dx, dy]"
+
     def __post_init__(self):
         if self.record is not None:
             self._read_record()
         else:
-            for key, default in _RECORD_KEYS:
-                if getattr(self, key) != default:
+            for key, _default in _RECORD_KEYS:
+                # The field's own default (the 3D motion's direction has three components).
+                if getattr(self, key) != self.__dataclass_fields__[key].default:
                     raise SceneError(
                         f"key '{key}' = {_show(getattr(self, key))} belongs to a 'record'; "
                         "remove it",
@@ -56,9 +64,13 @@ class Motion:
                 self.where,
             )
         if self.acceleration is not None:
-            self.acceleration = _table_rows(self.acceleration, "acceleration", self.where, 3)
+            self.acceleration = self._rows(self.acceleration, "acceleration")
         else:
-            self.velocity = _table_rows(self.velocity, "velocity", self.where, 3)
+            self.velocity = self._rows(self.velocity, "velocity")
+
+    def _rows(self, value, key: str) -> tuple:
+        """The rows of table ``key``, checked (``_WIDTH`` numbers each, times increasing)."""
+        return _table_rows(value, key, self.where, self._WIDTH, self._ROW)
 
     def _read_record(self) -> None:
         """``record = "file.csv"``: a base acceleration record (docs/scene-format.md)."""
@@ -76,19 +88,20 @@ class Motion:
                 self.where,
             )
         self.g = _number(self.g, "g", self.where, positive=True, unit="m/s²")
-        d = _vector(self.direction, "direction", self.where, 2)
+        d = _vector(self.direction, "direction", self.where, self._WIDTH - 1)
         norm = math.hypot(*d)
         if not norm > 0.0:
             raise SceneError(
-                f"key 'direction' = {list(d)}; expected a non-zero vector [dx, dy]", self.where
+                f"key 'direction' = {list(d)}; expected a non-zero vector {self._DIRECTION}",
+                self.where,
             )
-        self.direction = (d[0] / norm, d[1] / norm) if norm != 1.0 else d
+        self.direction = tuple(c / norm for c in d) if norm != 1.0 else d
         t, a = read_record_csv(path, self.unit, self.g, self.where)
-        ux, uy = self.direction
+        u = self.direction
         # A zero component stays an exact 0.0 (not -0.0), so a record equal to a table gives
         # bit-identical runs.
         self.acceleration = tuple(
-            (float(ti), float(ai) * ux if ux != 0.0 else 0.0, float(ai) * uy if uy != 0.0 else 0.0)
+            (float(ti), *(float(ai) * uk if uk != 0.0 else 0.0 for uk in u))
             for ti, ai in zip(t, a, strict=True)
         )
 

@@ -163,12 +163,15 @@ def _pair(value, key: str, where: str) -> tuple[str, str]:
     return tuple(value)
 
 
-def _table_rows(value, key: str, where: str, width: int) -> tuple[tuple[float, ...], ...]:
-    """Rows ``[t, x, y]`` of a piecewise-linear table, times strictly increasing (s)."""
+def _table_rows(
+    value, key: str, where: str, width: int, row: str = "[t, x, y]"
+) -> tuple[tuple[float, ...], ...]:
+    """Rows ``row`` (``[t, x, y]``; 3D: ``[t, x, y, z]``) of a piecewise-linear table of
+    ``width`` numbers, times strictly increasing (s)."""
     seq = _sequence(value)
     if not seq:
         raise SceneError(
-            f"key '{key}' must be a non-empty list of rows [t, x, y], got {_show(value)}", where
+            f"key '{key}' must be a non-empty list of rows {row}, got {_show(value)}", where
         )
     rows = tuple(_vector(r, f"{key}[{k}]", where, width) for k, r in enumerate(seq))
     times = [r[0] for r in rows]

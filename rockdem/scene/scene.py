@@ -26,12 +26,14 @@ from rockdem.core.errors import SceneError
 from rockdem.core.methods import METHODS, methods_with
 from rockdem.laws import get_law
 from rockdem.scene.blocks import Block, Domain, Motion
-from rockdem.scene.checks import _show, _table_rows, _unique, with_source
+from rockdem.scene.checks import _sequence, _show, _unique, _vector, with_source
+from rockdem.scene.dims import NEEDS_3D, validate_dimension
 from rockdem.scene.joints import Joint, JointSet, jointset_line_count
 from rockdem.scene.loads import Bolt, Load, Seismic, Water
 from rockdem.scene.materials import Material
 from rockdem.scene.mesh import Bond, Mesh
 from rockdem.scene.output import Checkpoints, Output, check_output_counts
+from rockdem.scene.scene3d import Block3D, Domain3D, JointSet3D, jointset_plane_count
 from rockdem.scene.schema import Field, check_fields
 from rockdem.scene.solver import Contact, Solver
 
@@ -46,10 +48,23 @@ MAX_JOINTSET_LINES = 100_000
 
 def _dim(info: SceneInfo, value, where: str) -> int:
     if type(value) is not int or value not in (2, 3):
-        raise SceneError(f"key 'dim' = {_show(value)}; expected the integer 2", where)
-    if value == 3:
-        raise SceneError("key 'dim' = 3: 3D scenes are not supported yet; expected 2", where)
+        raise SceneError(f"key 'dim' = {_show(value)}; expected the integer 2 or 3", where)
     return value
+
+
+def _gravity(info: SceneInfo, value, where: str) -> tuple:
+    """``gravity``: [gx, gy] in 2D, [gx, gy, gz] in 3D (m/s²)."""
+    if info.dim == 3:
+        from rockdem.scene.checks3d import _vector3
+
+        return _vector3(value, "gravity", where, "m/s²", "[gx, gy, gz]")
+    seq = _sequence(value)
+    if seq is not None and len(seq) == 3:
+        raise SceneError(
+            f"key 'gravity' must be a list of 2 numbers (m/s²), got {_show(value)}; {NEEDS_3D}",
+            where,
+        )
+    return _vector(value, "gravity", where, 2, "m/s²")
 
 
 def _check_gravity(info: SceneInfo, where: str) -> None:
@@ -63,21 +78,22 @@ def _check_gravity(info: SceneInfo, where: str) -> None:
 
 SCENE_FIELDS = (
     Field("name", "name", doc="name of the scene (outputs, figures)"),
-    Field("dim", "custom", check=_dim, doc="dimension (2)"),
+    Field("dim", "custom", check=_dim, doc="dimension (2 or 3)"),
     Field(
-        "gravity", "vector", unit="m/s²", optional=True, then=_check_gravity,
-        doc="gravity vector; none: no gravity",
+        "gravity", "custom", unit="m/s²", optional=True, check=_gravity, then=_check_gravity,
+        doc="gravity vector ([gx, gy] in 2D, [gx, gy, gz] in 3D); none: no gravity",
     ),
 )  # fmt: skip
 
 
 @dataclass
 class SceneInfo:
-    """``[scene]``: name, dimension and gravity (m/s²; no gravity when ``None``)."""
+    """``[scene]``: name, dimension (2, or 3: rockdem.scene.scene3d) and gravity (m/s²; 2 or
+    3 components; no gravity when ``None``)."""
 
     name: str = "scene"
     dim: int = 2
-    gravity: tuple[float, float] | None = None
+    gravity: tuple[float, ...] | None = None
 
     def __post_init__(self):
         check_fields(self, SCENE_FIELDS, "[scene]")
@@ -90,8 +106,8 @@ _PARTS = {
     "output": (Output, False),
     "materials": (Material, True),
     "joints": (Joint, True),
-    "blocks": (Block, True),
-    "jointsets": (JointSet, True),
+    "blocks": ((Block, Block3D), True),
+    "jointsets": ((JointSet, JointSet3D), True),
     "meshes": (Mesh, True),
     "bonds": (Bond, True),
     "loads": (Load, True),
@@ -142,6 +158,7 @@ class Scene:
         _check_types(self)
         if recheck:
             _recheck_tables(self)
+        validate_dimension(self)
         _unique([m.name for m in self.materials], "[[material]]", "material")
         _unique([j.name for j in self.joints], "[[joint]]", "joint")
         _unique([b.name for b in self.blocks], "[[block]]", "block")
@@ -170,13 +187,16 @@ def _check_types(scene: Scene) -> None:
     """Every table attribute holds its dataclass (a list of them for ``[[...]]`` tables)."""
     for attr, (cls, many) in _PARTS.items():
         value = getattr(scene, attr)
+        # 2D and 3D tables (Block, Block3D) are both accepted here; validate_dimension matches
+        # them to [scene] dim. Messages name the 2D class, as before 3D.
+        named = (cls[0] if isinstance(cls, tuple) else cls).__name__
         items = value if many and isinstance(value, list | tuple) else [value]
         if many and not isinstance(value, list | tuple):
-            raise SceneError(f"Scene.{attr} must be a list of {cls.__name__}, got {value!r}")
+            raise SceneError(f"Scene.{attr} must be a list of {named}, got {value!r}")
         for v in items:
             if not isinstance(v, cls):
-                raise SceneError(f"Scene.{attr} must hold {cls.__name__} objects, got {v!r}")
-    if scene.domain is not None and not isinstance(scene.domain, Domain):
+                raise SceneError(f"Scene.{attr} must hold {named} objects, got {v!r}")
+    if scene.domain is not None and not isinstance(scene.domain, Domain | Domain3D):
         raise SceneError(f"Scene.domain must be a Domain or None, got {scene.domain!r}")
 
 
@@ -236,7 +256,8 @@ def _validate_jointsets(scene: Scene) -> None:
                 where,
             )
         if s.spacing is not None:
-            n = jointset_line_count(scene.domain.vertices, s)
+            count = jointset_plane_count if isinstance(s, JointSet3D) else jointset_line_count
+            n = count(scene.domain.vertices, s)
             if not n <= MAX_JOINTSET_LINES:
                 raise SceneError(
                     f"key 'spacing' = {s.spacing:g} m gives {n:.3g} joints across the "
@@ -268,7 +289,7 @@ def _recheck(table) -> None:
     the tables it holds (a motion, damping, checkpoint settings)."""
     if isinstance(table, Motion) and table.record is not None:
         # The record was read once (its file need not be there any more); check the table.
-        table.acceleration = _table_rows(table.acceleration, "acceleration", table.where, 3)
+        table.acceleration = table._rows(table.acceleration, "acceleration")
         return
     if isinstance(table, Joint) and isinstance(table.params, dict):
         # A named option (e.g. evolution = "aging") is stored as its index: give the checks

@@ -15,12 +15,14 @@ from rockdem.core.errors import SceneError
 from rockdem.io.files import MAX_SCENE_BYTES, read_input_file
 from rockdem.scene.blocks import Block, Domain
 from rockdem.scene.checks import _from_table, with_source
+from rockdem.scene.dims import screen_dimension
 from rockdem.scene.joints import Joint, JointSet
 from rockdem.scene.loads import Bolt, Load, Seismic, Water
 from rockdem.scene.materials import Material
 from rockdem.scene.mesh import Bond, Mesh
 from rockdem.scene.output import Output
 from rockdem.scene.scene import Scene, SceneInfo
+from rockdem.scene.scene3d import Block3D, Domain3D, JointSet3D
 from rockdem.scene.solver import Contact, Solver
 
 _ARRAY_TABLES = {
@@ -76,6 +78,15 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
             raise SceneError(f"unknown table or key '{key}'; accepted: {accepted}")
     if "solver" not in data:
         raise SceneError("missing required table [solver] (method, duration)")
+    # [scene] dim = 3 builds the 3D tables (rockdem.scene.scene3d); keys and tables of the
+    # other dimension are refused first, by name (rockdem.scene.dims).
+    info = data.get("scene", {})
+    dim = info.get("dim", 2) if isinstance(info, dict) else 2
+    three = type(dim) is int and dim == 3
+    screen_dimension(data, three, _named)
+    block_cls, domain_cls, jointset_cls = (
+        (Block3D, Domain3D, JointSet3D) if three else (Block, Domain, JointSet)
+    )
     materials = [
         _from_table(Material, t, _named("material", t, k))
         for k, t in enumerate(data.get("material", []))
@@ -83,14 +94,14 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
     joints = [_joint(t, k) for k, t in enumerate(data.get("joint", []))]
     blocks = [
         _from_table(
-            Block,
+            block_cls,
             _resolve_record(t, _named("block", t, k), source, allow_outside),
             _named("block", t, k),
         )
         for k, t in enumerate(data.get("block", []))
     ]
     jointsets = [
-        _from_table(JointSet, t, _named("jointset", t, k))
+        _from_table(jointset_cls, t, _named("jointset", t, k))
         for k, t in enumerate(data.get("jointset", []))
     ]
     meshes = [
@@ -103,7 +114,7 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
         materials=materials,
         joints=joints,
         blocks=blocks,
-        domain=_from_table(Domain, data["domain"], "[domain]") if "domain" in data else None,
+        domain=_from_table(domain_cls, data["domain"], "[domain]") if "domain" in data else None,
         jointsets=jointsets,
         contact=_from_table(Contact, data.get("contact", {}), "[contact]"),
         solver=_from_table(Solver, data["solver"], "[solver]"),

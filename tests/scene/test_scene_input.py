@@ -685,7 +685,7 @@ LOAD_CASES = [
         ["[[block]] 'top'", "velocity", "[2.0, 0.0]"],
     ),
     # --- scene-level choices ----------------------------------------------------------------
-    ("dim-3", v(("dim = 2", "dim = 3")), ["[scene]", "dim", "3", "not supported", "expected 2"]),
+    ("dim-4", v(("dim = 2", "dim = 4")), ["[scene]", "dim", "4", "expected the integer 2 or 3"]),
     ("method", v(('method = "dem"', 'method = "udec"')), ["[solver]", "method", "'udec'", "dem"]),
     (
         "mode",
@@ -973,7 +973,7 @@ CONSTRUCTOR_CASES = [
         ["[solver]", "method", "'udec'"],
     ),
     ("damping", lambda: rockdem.Damping(factor=1.0), ["[solver].damping", "factor"]),
-    ("scene-dim", lambda: rockdem.SceneInfo(dim=3), ["[scene]", "dim", "3"]),
+    ("scene-dim", lambda: rockdem.SceneInfo(dim=4), ["[scene]", "dim", "4"]),
     (
         "jointset-spacing",
         lambda: rockdem.JointSet(joint="j", angle=30.0, spacing=0.0),
