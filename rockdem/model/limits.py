@@ -46,6 +46,10 @@ def predicted_blocks(scene) -> float:
     """
     if scene.domain is None or not scene.jointsets:
         return 0.0
+    if scene.scene.dim == 3:
+        from rockdem.model.build3d import predicted_blocks3d
+
+        return predicted_blocks3d(scene)
     from shapely.geometry import Polygon
 
     poly = Polygon(scene.domain.vertices)

@@ -262,13 +262,18 @@ def _motion_tables(scene: Scene, blocks: Blocks, velocity0: np.ndarray) -> Motio
 
 
 def build_model(scene: Scene) -> Model:
-    """Validate ``scene`` and build its :class:`Model`.
+    """Validate ``scene`` and build its :class:`Model` (a 3D scene, ``[scene] dim = 3``:
+    :func:`rockdem.model.build3d.build_model3d`, a Model holding a Blocks3D).
 
     Raises
     ------
     SceneError
         For any geometric or cross-reference problem, naming the file, the block or key.
     """
+    if getattr(scene.scene, "dim", 2) == 3:
+        from rockdem.model.build3d import build_model3d
+
+        return build_model3d(scene)
     try:
         return _build_model(scene)
     except SceneError as err:
