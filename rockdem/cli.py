@@ -129,16 +129,17 @@ def _print_summary(s: dict) -> None:
             f"max overlap / contact length = {s['max_overlap_to_length']:.3g}"
         )
     e = s.get("energy") or {}
+    unit = "J" if s.get("dim") == 3 else "J/m"  # 2D energies are per metre of thickness
     if "residual" in e and "relative_residual" in e:
         print(
-            f"  energy residual = {e['residual']:.4g} J/m ({e['relative_residual']:.3g} of the "
-            "largest term)"
+            f"  energy residual = {e['residual']:.4g} {unit} ({e['relative_residual']:.3g} of "
+            "the largest term)"
         )
     elif "external_work" in e:
         print(
-            f"  external work = {e['external_work']:.4g} J/m, elastic energy = "
-            f"{e.get('elastic', float('nan')):.4g} J/m, dissipated = "
-            f"{e.get('dissipated', float('nan')):.4g} J/m"
+            f"  external work = {e['external_work']:.4g} {unit}, elastic energy = "
+            f"{e.get('elastic', float('nan')):.4g} {unit}, dissipated = "
+            f"{e.get('dissipated', float('nan')):.4g} {unit}"
         )
     acc = s.get("accuracy")
     if acc:

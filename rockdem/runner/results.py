@@ -8,6 +8,10 @@ import numpy as np
 
 #: History columns written for every 2D block, in order (after time and block).
 HISTORY_COLUMNS_2D = ("x", "y", "rotation", "vx", "vy", "omega")
+#: History columns written for every 3D block, in order: the centroid (m), the unit quaternion
+#: (w, x, y, z) of the body frame → world, the velocity (m/s) and the angular velocity (rad/s,
+#: world frame).
+HISTORY_COLUMNS_3D = ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")
 
 
 @dataclass
@@ -23,6 +27,7 @@ class History:
     columns : dict of str -> (n_times, n_blocks) float64
         ``x``, ``y`` centroid (m); ``rotation`` (rad, counter-clockwise from the initial
         orientation); ``vx``, ``vy`` (m/s); ``omega`` (rad/s); solvers may add more.
+        3D: :data:`HISTORY_COLUMNS_3D`.
     """
 
     time: np.ndarray
@@ -39,6 +44,8 @@ class History:
     def displacement(self, name: str) -> np.ndarray:
         """Centroid displacement magnitude of block ``name`` from t = 0 (m), (n_times,)."""
         b = self[name]
+        if "z" in b and "qw" in b:  # a 3D history
+            return np.sqrt(sum((b[c] - b[c][0]) ** 2 for c in ("x", "y", "z")))
         return np.hypot(b["x"] - b["x"][0], b["y"] - b["y"][0])
 
 

@@ -40,7 +40,7 @@ from rockdem.core.codes import FIXED, OK
 from rockdem.core.errors import OutputWarning, RockdemError, RunInterrupted, SceneError
 from rockdem.model.model import build_model
 from rockdem.runner.loop import RunState, Timeline, output_times, run_events
-from rockdem.runner.results import HISTORY_COLUMNS_2D, History, Result
+from rockdem.runner.results import HISTORY_COLUMNS_2D, HISTORY_COLUMNS_3D, History, Result
 from rockdem.runner.summary import EXECUTION_FIELDS, execution_fields, run_summary
 from rockdem.runner.writers import (
     CheckpointWriter,
@@ -62,9 +62,11 @@ def _check_output_size(scene, model, columns, n_records, n_frames, outdir) -> No
     from rockdem.io.outdir import WARN_OUTPUT_BYTES, estimate_output_bytes
 
     b = model.blocks
+    # 3D frames hold every piece vertex and the face loops (about one id per face vertex).
+    n_outline = len(b.outline_vertices) if b.dim == 2 else len(b.vertices) + len(b.face_vertices)
     est = estimate_output_bytes(
         n_blocks=b.n_blocks,
-        n_outline=len(b.outline_vertices),
+        n_outline=n_outline,
         n_fixed=int(np.sum(b.kind == FIXED)),
         n_columns=len(columns),
         n_records=n_records,
@@ -309,8 +311,9 @@ def _run(
         raise RockdemError(f"{where}solver '{solver.method}' cannot resume from checkpoints yet")
     timeline = Timeline(scene.solver.duration, scene.output.interval, scene.output.frame_interval)
     names = list(model.blocks.names)
-    # x, y, rotation, vx, vy, omega first, then whatever the solver adds (e.g. stresses).
-    columns = list(HISTORY_COLUMNS_2D)
+    # x, y, rotation, vx, vy, omega first (3D: x y z, quaternion, velocity, angular
+    # velocity), then whatever the solver adds (e.g. stresses).
+    columns = list(HISTORY_COLUMNS_3D if model.blocks.dim == 3 else HISTORY_COLUMNS_2D)
     columns += [c for c in solver.state_columns() if c not in columns]
     folder, ckpt_data, fingerprint, spec = _prepare_folder(
         scene, model, solver, outdir, resume, overwrite, columns, timeline, start
@@ -370,9 +373,15 @@ def _run(
     if rec.guard and rec.times:
         # The solver's state is not finite: report and draw the last good (recorded) one.
         rows = rec.rows
-        final_pos = np.column_stack(
-            [rows["x"][-1] - origin[0], rows["y"][-1] - origin[1], rows["rotation"][-1]]
-        )
+        if model.blocks.dim == 3:
+            final_pos = np.column_stack(
+                [rows[c][-1] - origin[k] for k, c in enumerate("xyz")]
+                + [rows[c][-1] for c in ("qw", "qx", "qy", "qz")]
+            )
+        else:
+            final_pos = np.column_stack(
+                [rows["x"][-1] - origin[0], rows["y"][-1] - origin[1], rows["rotation"][-1]]
+            )
         final_time = rec.times[-1]
     if folder is not None:
         _write_final(scene, solver, outdir, ostate, rec, summary, final_pos, final_time, wall0)
@@ -381,9 +390,17 @@ def _run(
     return Result(
         history=history,
         summary=summary,
-        final_positions=final_pos + np.array([origin[0], origin[1], 0.0]),
+        final_positions=final_pos + _with_zeros(origin, final_pos.shape[1]),
         out=str(folder) if folder else None,
     )
+
+
+def _with_zeros(origin: np.ndarray, width: int) -> np.ndarray:
+    """The origin (2,) or (3,) padded with zeros to a pose row of ``width`` (the rotation or
+    the quaternion are not moved by the origin)."""
+    out = np.zeros(width)
+    out[: len(origin)] = origin
+    return out
 
 
 __all__ = ["EXECUTION_FIELDS", "output_times", "run"]

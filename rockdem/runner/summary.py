@@ -50,6 +50,8 @@ def run_summary(scene, solver, timeline, st, t_end: float, start=None) -> dict:
         "rockdem_version": __version__,
         "scene": scene.scene.name,
         "source": scene.source,
+        # 3D runs say so (energies in J, not J per metre); a 2D summary is as before.
+        **({"dim": 3} if model.blocks.dim == 3 else {}),
         "solver": solver.method,
         "mode": scene.solver.mode,
         "status": STATUS_TEXT.get(st.status, "unstable"),

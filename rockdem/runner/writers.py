@@ -25,7 +25,12 @@ from rockdem.runner.results import HISTORY_COLUMNS_2D
 
 def world_outline(blocks, pos, origin=(0.0, 0.0)) -> np.ndarray:
     """World coordinates of every block outline, (n_outline, 2), for positions ``pos`` relative
-    to the model's ``origin``."""
+    to the model's ``origin`` (3D blocks: every piece vertex, (n_vertices, 3),
+    :func:`rockdem.runner.writers3d.world_vertices3d`)."""
+    if blocks.dim == 3:
+        from rockdem.runner.writers3d import world_vertices3d
+
+        return world_vertices3d(blocks, pos, origin)
     out = np.empty_like(blocks.outline_vertices)
     for b in range(blocks.n_blocks):
         s, e = blocks.outline_offsets[b], blocks.outline_offsets[b + 1]
@@ -51,6 +56,8 @@ def non_finite(values: dict, names: list) -> str | None:
 def solver_outline(solver) -> np.ndarray:
     """The solver's current block outlines, (n_outline, 2): its own ``world_outline()`` when it
     has one (deformable blocks, e.g. DDA), else the rigid outlines at ``solver.pos``."""
+    if solver.model.blocks.dim == 3:
+        return world_outline(solver.model.blocks, solver.pos, solver.model.origin)
     outline = solver.world_outline()
     if outline is not None:
         return outline + solver.model.origin
@@ -59,7 +66,12 @@ def solver_outline(solver) -> np.ndarray:
 
 def history_columns(solver) -> dict:
     """``solver.state_columns()`` with x, y in world coordinates (the solver's are relative to
-    the model's origin, see :func:`rockdem.model.model.local_origin`)."""
+    the model's origin, see :func:`rockdem.model.model.local_origin`); 3D:
+    :func:`rockdem.runner.writers3d.history_columns3d`."""
+    if solver.model.blocks.dim == 3:
+        from rockdem.runner.writers3d import history_columns3d
+
+        return history_columns3d(solver)
     values = solver.state_columns()
     ox, oy = solver.model.origin
     if ox or oy:
@@ -166,6 +178,11 @@ class Frames:
         """The frame at time ``t`` (s): blocks, then bonds (when the solver has them) and
         contacts (``[output] contacts``)."""
         if self.folder is None:
+            return
+        if solver.model.blocks.dim == 3:
+            from rockdem.runner.writers3d import write_frame3d
+
+            write_frame3d(self, solver, t)
             return
         from rockdem.io.vtk import write_polygon_frame
 
@@ -346,6 +363,11 @@ def write_figure(outdir, solver, final_pos, final_outline, title: str) -> None:
     """``figure.png``: the blocks at the start (outline) and at the end (coloured by their
     displacement), when every coordinate is finite."""
     model = solver.model
+    if model.blocks.dim == 3:
+        from rockdem.runner.writers3d import write_figure3d
+
+        write_figure3d(outdir, solver, final_pos, title)
+        return
     b, origin = model.blocks, model.origin
     x0 = solver.start_positions()
     disp = np.hypot(*(final_pos[:, :2] - solver.displacement_start()).T)
