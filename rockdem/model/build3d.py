@@ -81,7 +81,8 @@ def _domain_geometries(scene: Scene) -> tuple[list, list]:
         from rockdem.geometry.cutting3d import cut_domain3d
 
         joint_index = {j.name: k for k, j in enumerate(scene.joints)}
-        pieces = cut_domain3d((vertices, faces), _plane_sets(scene, joint_index))
+        cut = cut_domain3d((vertices, faces), _plane_sets(scene, joint_index))
+        pieces = [g.pieces[0] for g in cut]  # one convex piece each, sorted by position
     existing = {b.name for b in scene.blocks}
     geoms, names = [], []
     for k, (v, f, tags) in enumerate(pieces, start=1):
@@ -104,21 +105,30 @@ def _domain_geometries(scene: Scene) -> tuple[list, list]:
 
 
 def _plane_sets(scene: Scene, joint_index: dict) -> list:
-    """The joint sets as cutting3d takes them (rockdem.geometry.cutting3d.JointSet3D)."""
-    from rockdem.geometry.cutting3d import JointSet3D as CutSet
+    """The joint sets as :func:`rockdem.geometry.cutting3d.cut_domain3d` takes them: a set with
+    a spacing is a ``JointSet3D`` (its scatter as a coefficient of variation of the spacing), one
+    without is a single ``JointPlane3D`` through the origin; ``extent`` is the disc radius."""
+    from rockdem.geometry.cutting3d import JointPlane3D, JointSet3D
 
-    return [
-        CutSet(
-            dip=s.dip,
-            dip_direction=s.dip_direction,
-            spacing=s.spacing,
-            origin=s.origin,
-            joint=joint_index[s.joint],
-            extent=s.extent,
-            seed=s.seed,
-        )
-        for s in scene.jointsets
-    ]
+    out = []
+    for s in scene.jointsets:
+        joint = joint_index[s.joint]
+        if s.spacing is None:
+            out.append(JointPlane3D(s.origin, s.dip, s.dip_direction, joint, radius=s.extent))
+        else:
+            out.append(
+                JointSet3D(
+                    s.dip,
+                    s.dip_direction,
+                    s.spacing,
+                    s.origin,
+                    joint,
+                    spacing_scatter=s.spacing_scatter / s.spacing,
+                    seed=s.seed,
+                    radius=s.extent,
+                )
+            )
+    return out
 
 
 def _geometries(scene: Scene):
@@ -279,16 +289,20 @@ def _build_local_model3d(scene: Scene) -> Model:
 
 def predicted_blocks3d(scene: Scene) -> float:
     """Blocks the ``[[jointset]]`` planes would cut the 3D ``[domain]`` into, an upper estimate
-    before cutting: a set of spacing s spans the domain's diameter D in D/s + 1 slabs and
-    families of planes in general position multiply, so n ≈ Π_i (D / s_i + 1) (a single plane
-    counts 2). 0 without a domain."""
+    before cutting: each set has (range of n·x over the domain) / spacing planes (one without a
+    spacing), and the count of cells of the arrangement is bounded by
+    :func:`rockdem.geometry.cutting3d.estimate_block_count` (Π (n_s + 1) for three families
+    cutting a box). 0 without a domain."""
+    from rockdem.geometry.cutting3d import estimate_block_count
+
     if scene.domain is None or not scene.jointsets:
         return 0.0
     p = np.asarray(scene.domain.vertices, np.float64)
-    diameter = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
-    n = 1.0
+    counts = []
     for s in scene.jointsets:
-        n *= 2.0 if s.spacing is None else diameter / s.spacing + 1.0
+        reach = p @ np.asarray(s.normal)
+        counts.append(1.0 if s.spacing is None else float(np.ptp(reach)) / s.spacing)
+    n = estimate_block_count(counts)
     return n if math.isfinite(n) else math.inf
 
 

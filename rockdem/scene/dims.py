@@ -23,7 +23,6 @@ KEYS_2D_ONLY = {
         "trace_length": "a finite 3D joint is a disc of radius 'extent' (m)",
         "gap": "a finite 3D joint is a disc of radius 'extent' (m)",
         "trace_offset": "a finite 3D joint is a disc of radius 'extent' (m)",
-        "spacing_scatter": "3D joint sets are regular (no spacing scatter yet)",
         "angle_scatter": "3D joint sets are regular (no orientation scatter yet)",
     },
 }

@@ -207,6 +207,17 @@ class Domain3D:
         check_fields(self, DOMAIN3D_FIELDS, "[domain]")
 
 
+def _check_spacing_scatter(s: JointSet3D, where: str) -> None:
+    if s.spacing_scatter > 0.0 and s.spacing is None:
+        raise SceneError(f"key 'spacing_scatter' = {s.spacing_scatter:g} m needs 'spacing'", where)
+    if s.spacing is not None and s.spacing_scatter >= 10.0 * s.spacing:
+        raise SceneError(
+            f"key 'spacing_scatter' = {s.spacing_scatter:g} m; expected less than 10 × spacing "
+            f"= {10.0 * s.spacing:g} m",
+            where,
+        )
+
+
 def _origin3(s, value, where: str):
     return _point3(value, "origin", where)
 
@@ -227,7 +238,11 @@ JOINTSET3D_FIELDS = (
         "extent", "number", unit="m", positive=True, optional=True,
         doc="radius of each joint disc about the origin's projection; none: persistent",
     ),
-    Field("seed", "integer", lo=0, expect="an integer >= 0", doc="seed of random choices"),
+    Field(
+        "spacing_scatter", "number", unit="m", nonneg=True, then=_check_spacing_scatter,
+        doc="standard deviation of the spacing (log-normal spacings of mean 'spacing')",
+    ),
+    Field("seed", "integer", lo=0, expect="an integer >= 0", doc="seed of the spacing scatter"),
 )  # fmt: skip
 
 
@@ -240,7 +255,8 @@ class JointSet3D:
     for one plane through ``origin``); ``origin`` [x, y, z] (m) a point of one plane;
     ``extent`` (m, optional): each joint is a disc of this radius centred where the normal
     through ``origin`` meets it — outside it the cut faces are intact rock (bonded); ``joint``:
-    the ``[[joint]]`` governing the faces the set creates.
+    the ``[[joint]]`` governing the faces the set creates. ``spacing_scatter`` (m): standard
+    deviation of the spacings, drawn log-normal with mean ``spacing`` from ``seed``.
     """
 
     joint: str
@@ -250,6 +266,7 @@ class JointSet3D:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     name: str | None = None
     extent: float | None = None
+    spacing_scatter: float = 0.0
     seed: int = 0
 
     def __post_init__(self):

@@ -1,0 +1,263 @@
+"""3D runs through the runner: history columns, VTK polyhedron and contact frames (read back
+with meshio), the .pvd series, the figure, the summary and the CLI printout.
+
+The runner is driven by :class:`RigidMotionSolver`, a solver of the protocol whose blocks move
+by a known rigid motion (constant velocity v and spin ω, world frame: c(t) = c0 + v t,
+R(t) = exp(t [ω]×) R0), so every output can be compared with a closed form: the history to
+1e-12, the frame vertices with the corners of the scene file moved by the same motion. Runs
+with the 3D DEM are in :mod:`test_cases3d` once the solver is registered.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import rockdem
+from rockdem.cli import main
+from rockdem.core import methods
+from rockdem.core.codes import FREE, OK
+from rockdem.runner.results import HISTORY_COLUMNS_3D
+from rockdem.solvers.base import Solver
+
+SCENE = """\
+[scene]
+name = "spin3d"
+dim = 3
+gravity = [0.0, 0.0, -9.81]
+
+[[material]]
+name = "rock"
+density = 2000.0
+
+[[joint]]
+name = "j"
+law = "coulomb"
+kn = 1e8
+ks = 1e8
+friction = 30.0
+
+[[block]]
+name = "base"
+material = "rock"
+fixed = true
+vertices = [[-3, -3, -1], [3, -3, -1], [3, 3, -1], [-3, 3, -1],
+            [-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0]]
+
+[[block]]
+name = "cube"
+material = "rock"
+vertices = [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1], [0, 0, 2], [1, 0, 2], [1, 1, 2], [0, 1, 2]]
+velocity = [0.2, -0.1, 0.3]
+omega = [0.0, 0.0, 1.5]
+
+[[block]]
+name = "wedge"
+material = "rock"
+vertices = [[2, 0, 1], [3, 0, 1], [2, 1, 1], [2, 0, 2]]
+velocity = [0.0, 0.0, 0.0]
+omega = [0.4, -0.3, 0.2]
+
+[solver]
+method = "dem"
+duration = 0.5
+
+[output]
+interval = 0.1
+frame_interval = 0.25
+contacts = true
+"""
+
+V = {"cube": np.array([0.2, -0.1, 0.3]), "wedge": np.zeros(3)}
+W = {"cube": np.array([0.0, 0.0, 1.5]), "wedge": np.array([0.4, -0.3, 0.2])}
+
+
+class RigidMotionSolver(Solver):
+    """Free blocks in a prescribed rigid motion (their model velocity0), fixed ones at rest;
+    two contact points with known vectors. Exact at every time."""
+
+    method = "dem"
+
+    def __init__(self, model):
+        self.model = model
+        b = model.blocks
+        self.time, self.steps, self.dt = 0.0, 0, 1e-3
+        self.compute_seconds = 0.0
+        self.c0 = b.centroid.copy()
+        self.r0 = Rotation.from_quat(b.orientation[:, [1, 2, 3, 0]])
+        self.v = model.velocity0[:, :3] * (b.kind == FREE)[:, None]
+        self.w = model.velocity0[:, 3:] * (b.kind == FREE)[:, None]
+        self.pos = np.zeros((b.n_blocks, 7))
+        self.vmid = np.concatenate([self.v, self.w], axis=1)
+        self.pos0 = self.c0.copy()
+        self._place()
+
+    def _place(self) -> None:
+        t = self.time
+        self.pos[:, :3] = self.c0 + self.v * t
+        r = Rotation.from_rotvec(self.w * t) * self.r0
+        self.pos[:, 3:] = r.as_quat()[:, [3, 0, 1, 2]]
+
+    def advance(self, t_target, max_dt=None, *, pause_step=None, pause_wall=None):
+        self.steps += max(int(round((t_target - self.time) / self.dt)), 0)
+        self.time = t_target
+        self._place()
+        return OK
+
+    def state_columns(self):
+        return {"speed": np.linalg.norm(self.vmid[:, :3], axis=1)}
+
+    def contacts(self):
+        return {
+            "point": np.array([[0.5, 0.5, 1.0], [2.2, 0.2, 1.0]]),
+            "normal": np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]),
+            "force": np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 5.0]]),
+            "gap": np.array([-1e-4, 0.0]),
+        }
+
+    def energy(self):
+        return {"residual": 1e-3, "relative_residual": 2e-6}
+
+    def ledger(self):
+        return {"dt": self.dt}
+
+    def failure_message(self, status):
+        return ""
+
+
+@pytest.fixture
+def fake_3d(monkeypatch):
+    dem = methods.METHODS["dem"]
+    if 3 not in dem.dims:
+        monkeypatch.setitem(
+            methods.METHODS, "dem", dataclasses.replace(dem, solver_class_3d="unregistered:X")
+        )
+    monkeypatch.setattr("rockdem.runner.runner.make_solver", RigidMotionSolver)
+
+
+def _scene(tmp_path):
+    path = tmp_path / "spin3d.toml"
+    path.write_text(SCENE)
+    return rockdem.load_scene(path)
+
+
+def _moved_corners(scene, name: str, t: float) -> np.ndarray:
+    """The corners of block ``name`` in the scene file, moved by its rigid motion to ``t``
+    (rotation about the centroid)."""
+    block = next(b for b in scene.blocks if b.name == name)
+    x0 = np.array(block.vertices, float)
+    c0 = x0.mean(axis=0)  # the centroid, for a cube and for a tetrahedron
+    r = Rotation.from_rotvec(W[name] * t)
+    return c0 + V[name] * t + r.apply(x0 - c0)
+
+
+def _sorted_rows(a: np.ndarray) -> np.ndarray:
+    return a[np.lexsort(np.round(a, 9).T[::-1])]
+
+
+def test_history_of_a_3d_run(tmp_path, fake_3d):
+    scene = _scene(tmp_path)
+    result = rockdem.run(scene, out=tmp_path / "out")
+    h = result.history
+    assert list(h.columns) == [*HISTORY_COLUMNS_3D, "speed"]
+    np.testing.assert_allclose(h.time, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], atol=1e-15)
+    cube = h["cube"]
+    c0 = np.array([0.5, 0.5, 1.5])
+    for k, c in enumerate("xyz"):
+        np.testing.assert_allclose(cube[c], c0[k] + V["cube"][k] * h.time, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(V["cube"]) * h.time, h.displacement("cube"), atol=1e-12
+    )
+    for k, c in enumerate(("wx", "wy", "wz")):
+        np.testing.assert_allclose(h["wedge"][c], W["wedge"][k], atol=0)
+    q = np.stack([h["wedge"][c] for c in ("qw", "qx", "qy", "qz")], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-14)
+    # The base is fixed: at rest in every row.
+    assert np.all(h["base"]["vz"] == 0.0) and np.all(h["base"]["z"] == h["base"]["z"][0])
+    # history.csv: the same columns, in order, after time and block.
+    header = (tmp_path / "out" / "history.csv").read_text().splitlines()[0]
+    assert header == "time,block," + ",".join([*HISTORY_COLUMNS_3D, "speed"])
+    # Result: the final poses (n, 7), world coordinates.
+    assert result.final_positions.shape == (3, 7)
+    np.testing.assert_allclose(result.final_positions[1, :3], c0 + 0.5 * V["cube"], atol=1e-12)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["dim"] == 3 and summary["n_blocks"] == 3 and summary["status"] == "completed"
+
+
+def test_vtk_frames_of_a_3d_run(tmp_path, fake_3d):
+    import meshio
+
+    scene = _scene(tmp_path)
+    rockdem.run(scene, out=tmp_path / "out")
+    frames = tmp_path / "out" / "frames"
+    pvd = (frames / "series.pvd").read_text()
+    assert pvd.count("<DataSet") == 3 and 'timestep="0.5"' in pvd  # t = 0, 0.25, 0.5
+    assert (frames / "contacts.pvd").read_text().count("<DataSet") == 3
+    model = rockdem.model.model.build_model(scene)
+    for k, t in enumerate((0.0, 0.25, 0.5)):
+        mesh = meshio.read(frames / f"blocks_{k:04d}.vtu")
+        types = [c.type for c in mesh.cells]
+        assert types == ["polyhedron4", "polyhedron8"]  # grouped by vertex count, ascending
+        piece = np.concatenate(mesh.cell_data["piece_id"])
+        block = np.concatenate(mesh.cell_data["block_id"])
+        np.testing.assert_array_equal(piece, [2, 0, 1])
+        np.testing.assert_array_equal(block, model.blocks.piece_block[piece])
+        cells = [cell for c in mesh.cells for cell in c.data]
+        for name, cell in zip((model.blocks.names[b] for b in block), cells, strict=True):
+            ids = np.unique(np.concatenate(cell))
+            if name == "base":
+                continue
+            got = _sorted_rows(mesh.points[ids])
+            np.testing.assert_allclose(
+                got, _sorted_rows(_moved_corners(scene, name, t)), atol=1e-12
+            )
+        disp = np.concatenate(mesh.cell_data["displacement"])
+        np.testing.assert_allclose(disp[block == 1], [V["cube"] * t], atol=1e-12)
+        assert np.concatenate(mesh.cell_data["quaternion"]).shape == (3, 4)
+        contacts = meshio.read(frames / f"contacts_{k:04d}.vtu")
+        np.testing.assert_array_equal(contacts.points, [[0.5, 0.5, 1.0], [2.2, 0.2, 1.0]])
+        np.testing.assert_array_equal(contacts.point_data["force"][0], [1.0, 2.0, 3.0])
+        np.testing.assert_array_equal(contacts.point_data["gap"], [-1e-4, 0.0])
+
+
+def test_figure_of_a_3d_run(tmp_path, fake_3d):
+    rockdem.run(_scene(tmp_path), out=tmp_path / "out")
+    png = (tmp_path / "out" / "figure.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+
+
+def test_cli_prints_a_3d_summary(tmp_path, fake_3d, capsys):
+    path = tmp_path / "spin3d.toml"
+    path.write_text(SCENE.replace("contacts = true", "contacts = false\nfigure = false"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "spin3d: completed at t = 0.5 s" in out
+    assert "energy residual = 0.001 J (2e-06 of the largest term)" in out
+    assert not (tmp_path / "out" / "frames" / "contacts.pvd").exists()
+
+
+def test_far_away_3d_run_writes_world_coordinates(tmp_path, fake_3d):
+    """A scene at UTM-like coordinates: the solver works about the local origin, the history
+    and the frames are in world coordinates (origin added back)."""
+    import meshio
+
+    text = SCENE
+    offset = np.array([4.0e5, 6.1e6, 300.0])
+    scene = rockdem.scene_from_dict(__import__("tomllib").loads(text))
+    for b in scene.blocks:
+        b.vertices = tuple(tuple(np.add(p, offset)) for p in b.vertices)
+    result = rockdem.run(scene, out=tmp_path / "out")
+    h = result.history
+    c0 = np.array([0.5, 0.5, 1.5]) + offset
+    for k, c in enumerate("xyz"):
+        np.testing.assert_allclose(h["cube"][c], c0[k] + V["cube"][k] * h.time, rtol=0, atol=1e-8)
+    mesh = meshio.read(tmp_path / "out" / "frames" / "blocks_0002.vtu")
+    block = np.concatenate(mesh.cell_data["block_id"])
+    cube = [cell for c in mesh.cells for cell in c.data][int(np.flatnonzero(block == 1)[0])]
+    got = _sorted_rows(mesh.points[np.unique(np.concatenate(cube))])
+    want = _sorted_rows(_moved_corners(scene, "cube", 0.5))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
