@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -642,3 +643,98 @@ def test_scene_edited_after_loading_is_checked_again(tmp_path):
     check_message(
         info.value, write(tmp_path, VALID3D), ["[[block]] 'cube'", "omega", "[ωx, ωy, ωz]"]
     )
+
+
+# ------------------------------------------------------------------ domain cut, cases, docs
+
+
+def test_domain_cut_by_joint_sets(tmp_path):
+    """A 3 × 2 × 2 m box cut by a vertical set (spacing 1 m, planes at x = 0.5, 1.5, 2.5) and
+    one horizontal plane (z = 1): 8 blocks of the expected volumes, named bottom to top, the
+    first fixed, the faces on the planes tagged with their joint."""
+    text = v3(
+        (
+            "[solver]",
+            '[domain]\nmaterial = "rock"\nname = "d"\nvertices = [[0, 0, 0], [3, 0, 0], '
+            "[3, 2, 0], [0, 2, 0], [0, 0, 2], [3, 0, 2], [3, 2, 2], [0, 2, 2]]\n"
+            'fixed_blocks = ["d1"]\n\n'
+            '[[jointset]]\njoint = "rough"\ndip = 90.0\ndip_direction = 90.0\nspacing = 1.0\n'
+            "origin = [0.5, 0.0, 0.0]\n\n"
+            '[[jointset]]\njoint = "rough"\ndip = 0.0\ndip_direction = 0.0\n'
+            "origin = [0.0, 0.0, 1.0]\n\n[solver]",
+        ),
+    )
+    model = build_model(rockdem.load_scene(write(tmp_path, text)))
+    b = model.blocks
+    names = b.names[3:]
+    assert names == [f"d{k}" for k in range(1, 9)]
+    vol = b.volume[3:]
+    assert sorted(vol) == pytest.approx([1, 1, 1, 1, 2, 2, 2, 2], rel=1e-12)
+    assert vol.sum() == pytest.approx(12.0, rel=1e-12)
+    # Bottom layer first (z < 1), then the top layer.
+    assert np.all(b.centroid[3:7, 2] < 1.0) and np.all(b.centroid[7:, 2] > 1.0)
+    assert b.kind[3] == rockdem.core.codes.FIXED and np.all(b.kind[4:] == rockdem.core.codes.FREE)
+    # Face areas by tag: joint 0 ("rough") makes the cut faces, -1 the domain's own faces.
+    faces = np.arange(b.face_offsets[b.piece_offsets[3]], b.face_offsets[-1])
+    on_joint = b.face_area[faces][b.face_joint[faces] == 0].sum()
+    # Cuts: 3 vertical planes × 2 × 2 m, twice (both sides); one horizontal 3 × 2 m, twice.
+    assert on_joint == pytest.approx(2 * (3 * 4.0 + 6.0), rel=1e-12)
+    assert b.face_area[faces][b.face_joint[faces] == -1].sum() == pytest.approx(32.0, rel=1e-12)
+
+
+def test_finite_joint_leaves_bonded_faces(tmp_path):
+    """A single horizontal joint of radius 0.5 m in the middle of a 4 × 4 × 2 m box: the cut
+    faces outside the disc are bonded (tag -3 - joint), those on the disc the joint's."""
+    text = v3(
+        (
+            "[solver]",
+            '[domain]\nmaterial = "rock"\nname = "d"\nvertices = [[0, 0, 0], [4, 0, 0], '
+            "[4, 4, 0], [0, 4, 0], [0, 0, 2], [4, 0, 2], [4, 4, 2], [0, 4, 2]]\n\n"
+            '[[jointset]]\njoint = "rough"\ndip = 0.0\ndip_direction = 0.0\n'
+            "origin = [2.0, 2.0, 1.0]\nextent = 0.5\n\n"
+            '[[jointset]]\njoint = "rough"\ndip = 90.0\ndip_direction = 90.0\nspacing = 1.0\n'
+            "origin = [0.0, 0.0, 0.0]\n\n[solver]",
+        ),
+    )
+    b = build_model(rockdem.load_scene(write(tmp_path, text))).blocks
+    from rockdem.geometry.cutting3d import bonded_tag
+
+    horizontal = np.abs(b.face_normal[:, 2]) > 0.999
+    inside = (b.face_joint == 0) & horizontal
+    bonded = b.face_joint == bonded_tag(0)
+    assert bonded.any() and inside.any()
+    assert np.all(np.abs(b.face_normal[bonded, 2]) > 0.999)  # only the horizontal cut
+
+
+CASES = pathlib.Path(__file__).resolve().parents[2] / "cases"
+
+
+def test_cases_build():
+    """The 3D example cases build; their blocks have the volumes of their closed forms."""
+    cube = build_model(rockdem.load_scene(CASES / "cube_incline_3d.toml")).blocks
+    assert cube.names == ["base", "cube"]
+    np.testing.assert_allclose(cube.volume, [28.0, 1.0], rtol=1e-9)
+    # The cube sits on the plane dipping 30° toward 090°: its lowest face's normal is -n.
+    n = rockdem.JointSet3D(joint="j", dip=30.0, dip_direction=90.0).normal
+    c = cube.centroid[1] - cube.centroid[0]
+    assert np.dot(c, n) == pytest.approx(0.5 + 0.5, abs=1e-9)  # cube half-height + slab half
+    wedge = build_model(rockdem.load_scene(CASES / "wedge_3d.toml")).blocks
+    w = wedge.index("wedge")
+    # Tetrahedron toe (0,0,0), crest points (±4.525, 3.640, 10), top (0, 8.165, 10).
+    assert wedge.volume[w] == pytest.approx(68.26003147, rel=1e-8)
+    assert list(wedge.kind) == [rockdem.core.codes.FIXED] * 2 + [rockdem.core.codes.FREE]
+    slope = build_model(rockdem.load_scene(CASES / "jointed_slope_3d.toml"))
+    sb = slope.blocks
+    rock = sb.material == slope.material_names.index("rock")
+    # Trapezoidal section (bases 8 and 8 − 6/tan 65°, height 6) × 8 m width.
+    area = 0.5 * (8.0 + 8.0 - 6.0 / math.tan(math.radians(65.0))) * 6.0
+    assert sb.volume[rock].sum() == pytest.approx(8.0 * area, rel=1e-9)
+    assert rock.sum() > 20
+
+
+def test_doc_lists_every_3d_key():
+    text = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "scene-format.md").read_text()
+    classes = [rockdem.Block3D, rockdem.Motion3D, rockdem.Domain3D, rockdem.JointSet3D]
+    keys = {f for c in classes for f in c.__dataclass_fields__} - {"where"}
+    missing = sorted(k for k in keys if f"`{k}`" not in text)
+    assert not missing, f"docs/scene-format.md does not describe {missing}"
