@@ -261,3 +261,74 @@ def test_far_away_3d_run_writes_world_coordinates(tmp_path, fake_3d):
     got = _sorted_rows(mesh.points[np.unique(np.concatenate(cube))])
     want = _sorted_rows(_moved_corners(scene, "cube", 0.5))
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
+
+
+# ------------------------------------------------------------------ the 3D cases with the DEM
+
+CASES = __import__("pathlib").Path(__file__).resolve().parents[2] / "cases"
+
+
+def _case(name: str, duration: float, interval: float):
+    scene = rockdem.load_scene(CASES / f"{name}.toml")
+    scene.solver.duration = duration
+    scene.output.interval = interval
+    return scene
+
+
+def _along(h, block: str, direction) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement of ``block`` along the unit ``direction`` and its part across it (m)."""
+    b = h[block]
+    p = np.stack([b[c] - b[c][0] for c in "xyz"], axis=1)
+    along = p @ direction
+    return along, np.linalg.norm(p - along[:, None] * direction, axis=1)
+
+
+def test_cube_on_incline_slides_down_dip():
+    """V1 3D: the cube on the plane dipping 30° toward 090° (φ 20°) slides along the dip vector
+    d = (cos 30°, 0, −sin 30°) with a = g (sin 30° − cos 30° tan 20°): d(1 s) = ½ a to 1 %
+    (measured 0.19 %), and less than 1e-4 of it across the dip."""
+    result = rockdem.run(_case("cube_incline_3d", 1.0, 0.25))
+    assert result.status == "completed"
+    d = np.array([np.cos(np.radians(30.0)), 0.0, -0.5])
+    a = 9.81 * (np.sin(np.radians(30.0)) - np.cos(np.radians(30.0)) * np.tan(np.radians(20.0)))
+    along, across = _along(result.history, "cube", d)
+    assert along[-1] == pytest.approx(0.5 * a * 1.0**2, rel=0.01)
+    assert across[-1] < 1e-4 * along[-1]
+    assert abs(result.summary["energy"]["relative_residual"]) < 1e-3
+
+
+def test_wedge_slides_along_the_line_of_intersection():
+    """Hoek & Bray wedge (joints 60°/135° and 60°/225°, φ 35°): limit equilibrium gives
+    N_A = N_B = 0.4 W, FS = 0.8 tan φ / sin ψ = 0.7232 with the plunge ψ = 50.77° of the line of
+    intersection, and the wedge accelerates along it at a = g sin ψ (1 − FS): ½ a t² at 0.5 s to
+    1 % (measured 0.37 %); the motion stays on the line (< 1e-4 of it across)."""
+    na = rockdem.JointSet3D(joint="j", dip=60.0, dip_direction=135.0).normal
+    nb = rockdem.JointSet3D(joint="j", dip=60.0, dip_direction=225.0).normal
+    u = np.cross(na, nb)
+    u = -u / np.linalg.norm(u) if u[2] > 0 else u / np.linalg.norm(u)  # downward
+    g_perp = np.array([0.0, 0.0, -1.0]) - (-u[2]) * u
+    n, *_ = np.linalg.lstsq(np.stack([na, nb], axis=1), -g_perp, rcond=None)
+    np.testing.assert_allclose(n, [0.4, 0.4], atol=1e-12)  # reactions per unit weight
+    psi = np.arcsin(-u[2])
+    fs = n.sum() * np.tan(np.radians(35.0)) / np.sin(psi)
+    assert fs == pytest.approx(0.72317, abs=1e-5)
+    result = rockdem.run(_case("wedge_3d", 0.5, 0.25))
+    along, across = _along(result.history, "wedge", u)
+    a = 9.81 * np.sin(psi) * (1.0 - fs)
+    assert along[-1] == pytest.approx(0.5 * a * 0.5**2, rel=0.01)
+    assert across[-1] < 1e-4 * along[-1]
+
+
+def test_jointed_slope_runs(tmp_path):
+    """The slope cut by three sets: 60 blocks, a short run completes with a small energy
+    residual; every frame is a polyhedron per block and its points are finite."""
+    import meshio
+
+    result = rockdem.run(_case("jointed_slope_3d", 0.02, 0.01), out=tmp_path / "out")
+    s = result.summary
+    assert s["status"] == "completed" and s["n_blocks"] == 64 and s["n_free_blocks"] == 60
+    assert abs(s["energy"]["relative_residual"]) < 1e-2
+    mesh = meshio.read(tmp_path / "out" / "frames" / "blocks_0001.vtu")
+    assert sum(len(c.data) for c in mesh.cells) == 64 and np.isfinite(mesh.points).all()
+    contacts = meshio.read(tmp_path / "out" / "frames" / "contacts_0001.vtu")
+    assert len(contacts.points) > 100 and contacts.point_data["normal"].shape[1] == 3
