@@ -30,6 +30,7 @@ from rockdem.core.codes import DRIVEN, FIXED, FREE
 from rockdem.core.errors import SceneError
 from rockdem.core.methods import METHODS
 from rockdem.geometry.blocks3d import Blocks3D, assemble_blocks3d
+from rockdem.geometry.cutting3d import BONDED_BASE
 from rockdem.geometry.polyhedron import (
     PolyhedronGeometry,
     block_from_pieces,
@@ -270,6 +271,16 @@ def _build_local_model3d(scene: Scene) -> Model:
     gravity = None if scene.scene.gravity is None else np.asarray(scene.scene.gravity, float)
     if gravity is not None and not np.any(gravity):
         gravity = None
+    warnings = []
+    n_bonded = int(np.sum(blocks.face_joint <= BONDED_BASE))
+    if n_bonded:
+        # Said once per run (the CLI prints model warnings): the cut is through, the rock
+        # bridge is not modelled yet.
+        warnings.append(
+            f"{n_bonded} block faces lie outside the discs of finite joints ('extent'): intact "
+            "rock that the 3D DEM does not bond yet; they act as contacts with the joint of "
+            "the two materials (or the default joint)"
+        )
     return Model(
         scene=scene,
         blocks=blocks,
@@ -282,6 +293,7 @@ def _build_local_model3d(scene: Scene) -> Model:
         motion=_motion_tables3(scene, blocks, velocity0),
         gravity=gravity,
         contact=ContactSettings(rounding, margin, tolerance, scene.contact.max_initial_overlap),
+        warnings=warnings,
         sites=blocks.centroid.copy(),
         origin=np.zeros(3),
     )

@@ -696,7 +696,8 @@ def test_finite_joint_leaves_bonded_faces(tmp_path):
             "origin = [0.0, 0.0, 0.0]\n\n[solver]",
         ),
     )
-    b = build_model(rockdem.load_scene(write(tmp_path, text))).blocks
+    model = build_model(rockdem.load_scene(write(tmp_path, text)))
+    b = model.blocks
     from rockdem.geometry.cutting3d import bonded_tag
 
     horizontal = np.abs(b.face_normal[:, 2]) > 0.999
@@ -704,6 +705,8 @@ def test_finite_joint_leaves_bonded_faces(tmp_path):
     bonded = b.face_joint == bonded_tag(0)
     assert bonded.any() and inside.any()
     assert np.all(np.abs(b.face_normal[bonded, 2]) > 0.999)  # only the horizontal cut
+    # Not bonded by the 3D DEM yet: the model says so.
+    assert any(f"{int(bonded.sum())} block faces" in w and "not bond" in w for w in model.warnings)
 
 
 CASES = pathlib.Path(__file__).resolve().parents[2] / "cases"
