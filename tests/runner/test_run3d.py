@@ -332,3 +332,37 @@ def test_jointed_slope_runs(tmp_path):
     assert sum(len(c.data) for c in mesh.cells) == 64 and np.isfinite(mesh.points).all()
     contacts = meshio.read(tmp_path / "out" / "frames" / "contacts_0001.vtu")
     assert len(contacts.points) > 100 and contacts.point_data["normal"].shape[1] == 3
+
+
+def test_interrupted_3d_run_resumes_to_the_same_outputs(tmp_path, monkeypatch):
+    """A 3D run stopped (Ctrl-C) after its third checkpoint and resumed writes the same history,
+    frames and state as the uninterrupted run, byte for byte."""
+    import rockdem.io.checkpoint as ck
+
+    scene = _case("cube_incline_3d", 0.1, 0.02)
+    scene.output.checkpoint = rockdem.scene.Checkpoints(every_steps=50)
+    scene.output.figure = False
+    rockdem.run(scene, out=tmp_path / "ref")
+    original = ck.write_checkpoint
+    count = {"n": 0}
+
+    def write_then_stop(*args, **kw):
+        original(*args, **kw)
+        count["n"] += 1
+        if count["n"] == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(ck, "write_checkpoint", write_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        rockdem.run(scene, out=tmp_path / "cut")
+    monkeypatch.setattr(ck, "write_checkpoint", original)
+    assert not (tmp_path / "cut" / "history.csv").exists()
+    result = rockdem.run(scene, out=tmp_path / "cut", resume=True)
+    assert result.summary["resumed_from_step"] > 0
+    for rel in ["history.csv", *(f"frames/{p.name}" for p in (tmp_path / "ref/frames").iterdir())]:
+        assert (tmp_path / "ref" / rel).read_bytes() == (tmp_path / "cut" / rel).read_bytes(), rel
+    a = ck.read_checkpoint(tmp_path / "ref" / ck.CHECKPOINT_FILE).solver
+    b = ck.read_checkpoint(tmp_path / "cut" / ck.CHECKPOINT_FILE).solver
+    for key in a:
+        if key != "compute_seconds":
+            assert np.array_equal(np.asarray(a[key]), np.asarray(b[key])), key
