@@ -364,6 +364,12 @@ def factor_of_safety(
     if tolerance is not None:
         cfg.tolerance = tolerance
         cfg.__post_init__()
+    if scene.scene.dim == 3:
+        # The search's trial runs and its failure test are 2D (block areas, in-plane motion).
+        raise FosError(
+            f"{scene.source or 'scene'}: strength reduction runs 2D scenes only so far; this "
+            "is a 3D scene ([scene] dim = 3)"
+        )
     method = solver or scene.solver.method
     able = methods_with("strength_reduction")
     if method not in able:

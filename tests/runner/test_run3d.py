@@ -366,3 +366,11 @@ def test_interrupted_3d_run_resumes_to_the_same_outputs(tmp_path, monkeypatch):
     for key in a:
         if key != "compute_seconds":
             assert np.array_equal(np.asarray(a[key]), np.asarray(b[key])), key
+
+
+def test_fos_refuses_a_3d_scene(capsys):
+    """Strength reduction is 2D so far: one error line, exit code 2, no traceback."""
+    path = CASES / "cube_incline_3d.toml"
+    assert main(["fos", str(path)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "2D scenes only" in err[0] and "dim = 3" in err[0], err
