@@ -24,6 +24,10 @@ from __future__ import annotations
 KE_FACTOR = 10.0
 KE_FLOOR_SPEED = 1e-9
 
+#: Status of run_chunk3 (not a core code: never leaves the driver): the Verlet pair list must
+#: be rebuilt before the next step (the driver rebuilds it and resumes the chunk).
+REBUILD_PAIRS = 100
+
 S_TIME, S_DT, S_DT_PREV = range(3)
 N_SIM = 3
 (
@@ -77,8 +81,9 @@ N_DIAG = 2
     C_KE_FACTOR,
     C_KE_FLOOR,
     C_BORN_FAILED0,
-) = range(16)
-N_CFG = 16
+    C_LOCK,
+) = range(17)
+N_CFG = 17
 
 
 def pack_state(sim, isim, acc, pos, vel, mom, vmid, frc, ref_pos, pos0) -> tuple:

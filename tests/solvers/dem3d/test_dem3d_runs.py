@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from model3d import box, model3d
+from model3d import box, model3d, rotation
 
 import rockdem
 from rockdem.core import codes
@@ -105,3 +105,84 @@ def test_refusals():
         Dem3dSolver(model3d(_slab_and_cube(0.1), joints=[bl]))
     with pytest.raises(SceneError, match="overlap"):
         Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+
+
+def test_oblique_impact_conserves_momentum():
+    """Two tumbling cubes collide off-centre without gravity (no damping, φ = 30°, sliding
+    contacts): total linear momentum Σ m v and angular momentum about the origin
+    Σ c × m v + L (the leapfrog's discrete invariant, c(t) with v, L at t − Δt/2) are kept to
+    1e-12 of their scale through the impact."""
+    turn = rotation((1.0, 2.0, 0.5), 35.0)
+    blocks = [
+        box("a", (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), velocity=(1.0, 0.1, 0.0),
+            omega=(0.5, 1.0, -2.0)),
+        box("b", (0.7, 0.1, -0.4), (1.7, 1.1, 0.6), rot=turn, about=(1.2, 0.6, 0.1),
+            velocity=(-1.0, 0.0, 0.2), omega=(-1.0, 0.3, 0.8)),
+    ]  # fmt: skip
+    s = Dem3dSolver(model3d(blocks, gravity=None, duration=0.4))
+    mass = s.model.blocks.mass
+
+    def momenta():
+        p = (mass[:, None] * s.vel[:, :3]).sum(0)
+        j = (np.cross(s.pos[:, :3], mass[:, None] * s.vel[:, :3]) + s.mom).sum(0)
+        return p, j
+
+    p0, j0 = momenta()
+    touched = 0
+    for t in np.linspace(0.02, 0.4, 20):
+        assert s.advance(t) == codes.OK
+        touched += int(s.isim[1])
+        p, j = momenta()
+        scale = float(np.abs(mass[:, None] * s.vel[:, :3]).max())
+        assert np.abs(p - p0).max() < 1e-12 * scale
+        assert np.abs(j - j0).max() < 1e-12 * (scale * 2.0 + np.abs(s.mom).max())
+    assert touched > 0  # they did collide
+    v_rel = s.vel[0, :3] - s.vel[1, :3]
+    assert v_rel[0] < 0  # and rebounded
+
+
+def test_settle_holds_blocks_in_flight_and_releases():
+    """Equilibrium start with a cube resting on the slab and another in the air: the resting
+    one is settled (its base carries its weight, at rest), the flying one is held, and after the
+    release the clock and the ledger start at zero and the flying cube falls from rest as
+    z0 − ½ g t² to round-off."""
+    blocks = _slab_and_cube() + [box("high", (1.0, 1.0, 2.0), (1.5, 1.5, 2.5))]
+    s = Dem3dSolver(model3d(blocks, duration=0.2))
+    z_high = s.pos[2, 2]
+    info = s.prepare_start()
+    assert info["start"] == "equilibrium" and info["converged"]
+    assert info["settled_blocks"] == 1 and info["held_blocks"] == 1
+    assert s.time == 0.0 and s.steps == 0 and s.pos[2, 2] == z_high
+    c = s.contacts()
+    assert abs(c["force"][:, 2].sum() - 2500 * G) < 1e-4 * 2500 * G
+    assert s.advance(0.2) == codes.OK
+    assert abs(s.pos[2, 2] - (z_high - 0.5 * G * 0.2**2)) < 1e-12
+    assert np.linalg.norm(s.pos[1, :3] - s.pos0[1]) < 1e-8  # the settled cube stays
+    assert abs(s.energy()["relative_residual"]) < 1e-6
+
+
+def test_driven_plate_drags_a_cube():
+    """A plate driven at 1 m/s along x under a flat block at rest (1 × 1 × 0.25 m, φ = 30°,
+    equilibrium start): the block accelerates at g tan φ until it moves with the plate
+    (t* = 0.1767 s); the plate's boundary work equals the block's kinetic energy plus the
+    friction dissipated (ledger residual < 1e-3 of the work). (A 1 m cube would rock: the
+    friction suddenly applied at its base tips it by twice the static eccentricity
+    μ h/2 = 0.29 m, beyond its half-width, and its front edge lifts.)"""
+    plate = box("plate", (-2, -2, -1), (2, 2, 0), fixed=False)
+    plate["motion"] = (1, [[0.0, 1.0, 0.0, 0.0], [10.0, 1.0, 0.0, 0.0]])
+    cube = box("cube", (-0.5, -0.5, 0), (0.5, 0.5, 0.25))
+    s = Dem3dSolver(model3d([plate, cube], duration=0.3))
+    assert s.prepare_start()["start"] == "equilibrium"
+    a = G * math.tan(math.radians(30.0))
+    assert s.advance(0.1) == codes.OK
+    assert abs(s.vmid[1, 0] / (a * 0.1) - 1.0) < 0.01
+    assert abs(s.vmid[1, 1]) < 1e-9 and abs(s.vmid[0, 0] - 1.0) < 1e-12
+    assert s.advance(0.3) == codes.OK
+    # Stuck on its shear springs, the block rings about the plate's velocity with the amplitude
+    # g tan φ / √(ks A / m) = 4.5e-3 m/s.
+    assert abs(s.vmid[1, 0] - 1.0) < 5e-3
+    e = s.energy()
+    assert abs(e["boundary_work"] - (e["kinetic"] + e["friction_dissipated"] + e["elastic"])) < (
+        1e-3 * e["boundary_work"]
+    )
+    assert abs(e["kinetic"] - 0.5 * 625 * 1.0) < 0.01 * 312.5

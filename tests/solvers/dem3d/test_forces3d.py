@@ -6,11 +6,12 @@ import math
 import numpy as np
 from helpers3d import FIXED, FREE, Bodies, Rows, coulomb_params
 
+from rockdem.contact.patch3d import initial_tangent
 from rockdem.core.layout import CF_STATE, CH_SN, CH_TS, CH_US
 from rockdem.core.layout3d import CG3_FX, CG3_NX, CH3_T1, CH3_TS2, CH3_US2
 from rockdem.laws.coulomb import STATE_SLIP, STATE_STICK
 from rockdem.solvers.dem3d import state as S
-from rockdem.solvers.dem3d.forces import contact_forces3, initial_tangent
+from rockdem.solvers.dem3d.forces import contact_forces3
 
 
 def _laws(params):
@@ -108,10 +109,18 @@ def test_basis_transport_keeps_shear_magnitude():
     assert abs(np.linalg.norm(shear) - 0.5 * tau0) < 1e-9 * tau0
 
 
-def test_initial_tangent_is_deterministic_unit_and_in_plane():
-    rng = np.random.default_rng(5)
-    for n in rng.normal(size=(50, 3)):
-        n /= np.linalg.norm(n)
-        t = np.array(initial_tangent(*n))
-        assert abs(np.linalg.norm(t) - 1.0) < 1e-14 and abs(t @ n) < 1e-14
-        assert np.array_equal(t, initial_tangent(*n))
+def test_locked_friction_stays_elastic():
+    """The settle's friction lock: a contact driven past its strength stays stick with
+    τ = ks us (elastic), keeps its intact flag and dissipates nothing."""
+    v = np.array([0.3, -0.4, 0.0])
+    bodies, rows, params = _sliding_pair(v)
+    bodies.cfg[S.C_LOCK] = 1.0
+    laws = _laws(params)
+    for _ in range(30):
+        contact_forces3(1, rows.arrays(), bodies.state, bodies.blocks, laws, bodies.cfg)
+    assert rows.cflag[0, CF_STATE] == STATE_STICK and rows.cflag[0, 1] == 0
+    assert bodies.acc[S.A_FRICTION] == 0.0
+    us = np.array([rows.chist[0, CH_US], rows.chist[0, CH3_US2]])
+    tau = np.array([rows.chist[0, CH_TS], rows.chist[0, CH3_TS2]])
+    np.testing.assert_allclose(tau, 1e8 * us, rtol=1e-12)
+    assert np.linalg.norm(tau) > math.tan(math.radians(30.0)) * rows.chist[0, CH_SN]
