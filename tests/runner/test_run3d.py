@@ -285,15 +285,16 @@ def _along(h, block: str, direction) -> tuple[np.ndarray, np.ndarray]:
 
 def test_cube_on_incline_slides_down_dip():
     """V1 3D: the cube on the plane dipping 30° toward 090° (φ 20°) slides along the dip vector
-    d = (cos 30°, 0, −sin 30°) with a = g (sin 30° − cos 30° tan 20°): d(1 s) = ½ a to 1 %
-    (measured 0.19 %), and less than 1e-4 of it across the dip."""
+    d = (cos 30°, 0, −sin 30°) with a = g (sin 30° − cos 30° tan 20°). From the equilibrium
+    start the rigid solution holds: d(1 s) = ½ a to 1e-6 (V1 asks 1 %; measured 2.2e-12), and
+    less than 1e-6 of it across the dip (measured 2e-13)."""
     result = rockdem.run(_case("cube_incline_3d", 1.0, 0.25))
     assert result.status == "completed"
     d = np.array([np.cos(np.radians(30.0)), 0.0, -0.5])
     a = 9.81 * (np.sin(np.radians(30.0)) - np.cos(np.radians(30.0)) * np.tan(np.radians(20.0)))
     along, across = _along(result.history, "cube", d)
-    assert along[-1] == pytest.approx(0.5 * a * 1.0**2, rel=0.01)
-    assert across[-1] < 1e-4 * along[-1]
+    assert along[-1] == pytest.approx(0.5 * a * 1.0**2, rel=1e-6)
+    assert across[-1] < 1e-6 * along[-1]
     assert abs(result.summary["energy"]["relative_residual"]) < 1e-3
 
 
@@ -301,7 +302,8 @@ def test_wedge_slides_along_the_line_of_intersection():
     """Hoek & Bray wedge (joints 60°/135° and 60°/225°, φ 35°): limit equilibrium gives
     N_A = N_B = 0.4 W, FS = 0.8 tan φ / sin ψ = 0.7232 with the plunge ψ = 50.77° of the line of
     intersection, and the wedge accelerates along it at a = g sin ψ (1 − FS): ½ a t² at 0.5 s to
-    1 % (measured 0.37 %); the motion stays on the line (< 1e-4 of it across)."""
+    1e-6 (measured 1.9e-8); the motion stays on the line (< 1e-6 of it across, measured
+    1.4e-11)."""
     na = rockdem.JointSet3D(joint="j", dip=60.0, dip_direction=135.0).normal
     nb = rockdem.JointSet3D(joint="j", dip=60.0, dip_direction=225.0).normal
     u = np.cross(na, nb)
@@ -315,13 +317,14 @@ def test_wedge_slides_along_the_line_of_intersection():
     result = rockdem.run(_case("wedge_3d", 0.5, 0.25))
     along, across = _along(result.history, "wedge", u)
     a = 9.81 * np.sin(psi) * (1.0 - fs)
-    assert along[-1] == pytest.approx(0.5 * a * 0.5**2, rel=0.01)
-    assert across[-1] < 1e-4 * along[-1]
+    assert along[-1] == pytest.approx(0.5 * a * 0.5**2, rel=1e-6)
+    assert across[-1] < 1e-6 * along[-1]
 
 
 def test_jointed_slope_runs(tmp_path):
-    """The slope cut by three sets: 60 blocks, a short run completes with a small energy
-    residual; every frame is a polyhedron per block and its points are finite."""
+    """The slope cut by three sets: 60 blocks, a short run (as placed) completes with an
+    energy residual inside the accuracy ledger's "check" band (< 1e-2; measured 6.4e-3); every
+    frame is a polyhedron per block and its points are finite."""
     import meshio
 
     result = rockdem.run(_case("jointed_slope_3d", 0.02, 0.01), out=tmp_path / "out")
