@@ -314,6 +314,15 @@ def _packed_rows(scene: Scene, model, chosen: list[int], factor: float) -> np.nd
 
 
 # --------------------------------------------------------------------------- search
+def _refuse_3d(scene: Scene) -> None:
+    """The search's trial runs and failure test are 2D (block areas, in-plane motion)."""
+    if scene.scene.dim == 3:
+        raise FosError(
+            f"{scene.source or 'scene'}: strength reduction runs 2D scenes only so far; this "
+            "is a 3D scene ([scene] dim = 3)"
+        )
+
+
 def factor_of_safety(
     scene,
     joints=None,
@@ -364,12 +373,7 @@ def factor_of_safety(
     if tolerance is not None:
         cfg.tolerance = tolerance
         cfg.__post_init__()
-    if scene.scene.dim == 3:
-        # The search's trial runs and its failure test are 2D (block areas, in-plane motion).
-        raise FosError(
-            f"{scene.source or 'scene'}: strength reduction runs 2D scenes only so far; this "
-            "is a 3D scene ([scene] dim = 3)"
-        )
+    _refuse_3d(scene)
     method = solver or scene.solver.method
     able = methods_with("strength_reduction")
     if method not in able:
