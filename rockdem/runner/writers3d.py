@@ -123,8 +123,10 @@ def _write_contacts3d(frames, solver, t: float, k: int) -> None:
 
 
 def write_figure3d(outdir, solver, final_pos: np.ndarray, title: str) -> None:
-    """``figure.png`` of a 3D run: the blocks at the start (edges) and at the end (faces
-    coloured by the displacement magnitude), when every coordinate is finite."""
+    """``figure.png`` of a 3D run: the blocks at the start (grey) and at the end (faces
+    coloured by the displacement magnitude), and a vertical section through the free blocks
+    along their mean horizontal displacement (:func:`section_plane`), when every coordinate
+    is finite."""
     model = solver.model
     b = model.blocks
     x0 = np.concatenate([b.centroid, b.orientation], axis=1)
@@ -135,6 +137,14 @@ def write_figure3d(outdir, solver, final_pos: np.ndarray, title: str) -> None:
         return
     from rockdem.viz.figure3d import plot_blocks3d
 
+    point, normal, along = section_plane(b, final_pos, x0)
+    point = point + model.origin
+    section = {
+        "start": section_polygons(b, start, point, normal),
+        "end": section_polygons(b, final, point, normal),
+        "point": point,
+        "along": along,
+    }
     face_block = np.repeat(b.piece_block, np.diff(b.face_offsets))
     with outdir.writing("figure.png") as path:
         plot_blocks3d(
@@ -148,4 +158,51 @@ def write_figure3d(outdir, solver, final_pos: np.ndarray, title: str) -> None:
             title=title,
             fixed=b.kind == FIXED,
             face_joint=b.face_joint,
+            section=section,
         )
+
+
+def section_polygons(blocks, vertices: np.ndarray, point, normal) -> list:
+    """The cut of every convex piece by the plane through ``point`` (3,) with unit ``normal``
+    (3,): ``(block, polygon (m, 3))`` for each piece the plane crosses (points where the plane
+    crosses the piece's edges, ordered by angle about their mean).
+
+    Parameters
+    ----------
+    blocks : Blocks3D
+    vertices : (n_vertices, 3) float64
+        World coordinates of the piece vertices (m).
+    """
+    s = (vertices - point) @ normal
+    out = []
+    for p in range(blocks.n_pieces):
+        e = blocks.edges[blocks.edge_offsets[p] : blocks.edge_offsets[p + 1]]
+        s0, s1 = s[e[:, 0]], s[e[:, 1]]
+        cross = (s0 < 0.0) != (s1 < 0.0)
+        if np.count_nonzero(cross) < 3:
+            continue
+        v0, v1 = vertices[e[cross, 0]], vertices[e[cross, 1]]
+        t = (s0[cross] / (s0[cross] - s1[cross]))[:, None]
+        pts = v0 + t * (v1 - v0)
+        centre = pts.mean(axis=0)
+        u = np.cross(normal, [0.0, 0.0, 1.0] if abs(normal[2]) < 0.9 else [1.0, 0.0, 0.0])
+        w = np.cross(normal, u)
+        r = pts - centre
+        order = np.argsort(np.arctan2(r @ w, r @ u))
+        out.append((int(blocks.piece_block[p]), pts[order]))
+    return out
+
+
+def section_plane(blocks, final_pos: np.ndarray, start_pos: np.ndarray):
+    """A vertical plane for the section view: through the mean centroid of the free blocks,
+    containing their mean horizontal displacement (the x–z plane when they did not move
+    sideways). Returns (point (3,), unit normal (3,), in-plane horizontal unit vector (3,))."""
+    from rockdem.core.codes import FREE
+
+    free = blocks.kind == FREE
+    sel = free if np.any(free) else np.ones(blocks.n_blocks, bool)
+    point = final_pos[sel, :3].mean(axis=0)
+    move = (final_pos[sel, :2] - start_pos[sel, :2]).mean(axis=0)
+    norm = float(np.hypot(*move))
+    h = np.array([move[0] / norm, move[1] / norm, 0.0]) if norm > 0.0 else np.array([1.0, 0, 0])
+    return point, np.array([-h[1], h[0], 0.0]), h

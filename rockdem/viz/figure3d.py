@@ -30,6 +30,33 @@ def _face_polygons(vertices, face_vertex_offsets, face_vertices, keep) -> list[n
     return [v[fv[fvo[f] : fvo[f + 1]]] for f in np.flatnonzero(keep)]
 
 
+def _section_panel(ax, section: dict, disp, fixed, norm, cmap) -> None:
+    """The section: start outlines (dashed grey), final polygons coloured by displacement."""
+    from matplotlib.collections import PolyCollection
+
+    point = np.asarray(section["point"], np.float64)
+    along = np.asarray(section["along"], np.float64)
+
+    def flat(polys):
+        return [np.column_stack([(p - point) @ along, p[:, 2]]) for _, p in polys]
+
+    end = section["end"]
+    colours = np.array([cmap(norm(disp[b])) for b, _ in end]).reshape(-1, 4)
+    if len(end):
+        colours[fixed[[b for b, _ in end]]] = [0.75, 0.75, 0.75, 0.6]
+    ax.add_collection(PolyCollection(flat(end), facecolors=colours, edgecolors="0.2", lw=0.4))
+    ax.add_collection(
+        PolyCollection(
+            flat(section["start"]), facecolors="none", edgecolors="0.5", lw=0.6, linestyles="--"
+        )
+    )
+    ax.autoscale_view()
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"m along ({along[0]:.2f}, {along[1]:.2f}, 0)")
+    ax.set_ylabel("z (m, up)")
+    ax.set_title("vertical section (start dashed)")
+
+
 def _limits(*point_sets) -> tuple[np.ndarray, np.ndarray]:
     pts = np.concatenate(point_sets)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -49,6 +76,7 @@ def plot_blocks3d(
     title: str = "",
     fixed: Any = None,
     face_joint: Any = None,
+    section: dict | None = None,
 ) -> None:
     """Save the start and final configurations of polyhedral blocks as one image.
 
@@ -69,6 +97,10 @@ def plot_blocks3d(
         Fixed blocks (drawn grey, translucent).
     face_joint : (n_faces,) int64, optional
         Faces tagged as internal (-2) are not drawn.
+    section : dict, optional
+        A third panel, the vertical section: ``start`` and ``end`` lists of (block, polygon
+        (m, 3) world points), ``point`` (3,) a point of the plane and ``along`` (3,) its
+        horizontal in-plane unit vector (the panel's abscissa, m from ``point``).
     """
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
@@ -87,9 +119,10 @@ def plot_blocks3d(
     cmap = colormaps["viridis"]
     grey = np.array([0.75, 0.75, 0.75, 0.35])
     lo, hi = _limits(np.asarray(start_vertices), np.asarray(final_vertices))
-    fig = _new_figure((11.0, 5.0))
+    panels = 3 if section else 2
+    fig = _new_figure((5.5 * panels, 5.0))
     for k, (label, vertices) in enumerate((("start", start_vertices), ("end", final_vertices))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        ax = fig.add_subplot(1, panels, k + 1, projection="3d")
         polys = _face_polygons(vertices, face_vertex_offsets, face_vertices, keep)
         if label == "start":
             colours = np.tile([0.85, 0.85, 0.85, 0.6], (len(polys), 1))
@@ -107,6 +140,8 @@ def plot_blocks3d(
         ax.set_ylabel("y (m, north)")
         ax.set_zlabel("z (m, up)")
         ax.set_title(label)
+    if section:
+        _section_panel(fig.add_subplot(1, 3, 3), section, disp, fixed, norm, cmap)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=fig.axes, label="displacement (m)")
     if title:
         fig.suptitle(title)

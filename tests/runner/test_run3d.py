@@ -377,3 +377,22 @@ def test_fos_refuses_a_3d_scene(capsys):
     assert main(["fos", str(path)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "2D scenes only" in err[0] and "dim = 3" in err[0], err
+
+
+def test_section_of_a_cube_is_its_square():
+    """The vertical section through a unit cube's centre is the unit square (the section of
+    the figure's third panel): area 1 m², corners on the cube's edges."""
+    scene = rockdem.load_scene(CASES / "cube_incline_3d.toml")
+    model = rockdem.model.model.build_model(scene)
+    b = model.blocks
+    from rockdem.runner.writers3d import section_polygons, world_vertices3d
+
+    pos = np.concatenate([b.centroid, b.orientation], axis=1)
+    v = world_vertices3d(b, pos)
+    polys = dict(section_polygons(b, v, b.centroid[1], np.array([0.0, 1.0, 0.0])))
+    p = polys[1]
+    # Shoelace area in the plane's own (x, z) coordinates: the plane is y = const.
+    x, z = p[:, 0], p[:, 2]
+    area = 0.5 * abs(np.dot(x, np.roll(z, -1)) - np.dot(z, np.roll(x, -1)))
+    assert area == pytest.approx(1.0, rel=1e-9) and len(p) == 4
+    np.testing.assert_allclose(p[:, 1], b.centroid[1, 1], atol=1e-12)
