@@ -17,8 +17,11 @@ Checkpoints: :meth:`checkpoint_state` returns every array the next steps depend 
 :meth:`restore_state` puts it into a solver built from the same model and the continued run is
 bit-for-bit the uninterrupted one.
 
-Not in this first version (2D has them): the settle to equilibrium at the start (3D runs start
-as placed), water, bolts, bonds, staged analyses, the chatter statistics.
+Start: :meth:`prepare_start` settles blocks at rest to equilibrium (``[solver] start``,
+:mod:`rockdem.solvers.dem3d.start`), as 2D.
+
+Not in this first version (2D has them): water, bolts, bonds, staged analyses, the chatter
+statistics, face contacts sharing a spring bed, the overlap / contact-length indicator.
 """
 
 from __future__ import annotations
@@ -49,7 +52,6 @@ from rockdem.model.model import Model
 from rockdem.solvers.base import Solver
 from rockdem.solvers.dem3d import report
 from rockdem.solvers.dem3d import state as S
-from rockdem.solvers.dem3d.coulomb3 import LAWS_3D
 from rockdem.solvers.dem3d.rigid import world_inverse_inertia
 from rockdem.solvers.dem3d.step import run_chunk3
 from rockdem.solvers.dem3d.timestep import critical_time_step3
@@ -87,16 +89,9 @@ def time_step(model: Model) -> tuple[float, float]:
     Raises
     ------
     SceneError
-        A joint law the 3D solver cannot run yet; ``dt`` above Δt_crit.
+        ``dt`` above Δt_crit.
     """
     solver = model.scene.solver
-    for k, law in enumerate(model.joint_law):
-        if int(law) not in LAWS_3D:
-            raise SceneError(
-                f"joint law id {int(law)} of joint '{model.joint_names[k]}' does not run "
-                "in 3D yet; 3D runs the 'coulomb' law",
-                _where(model, f"[[joint]] '{model.joint_names[k]}'"),
-            )
     kn = float(np.max(model.params[:, 0])) if len(model.params) else 0.0
     ks = float(np.max(model.params[:, 1])) if len(model.params) else 0.0
     dt_crit = critical_time_step3(model.blocks, kn, ks)
@@ -120,7 +115,7 @@ class Dem3dSolver(Solver):
     Raises
     ------
     SceneError
-        A joint law the 3D solver cannot run yet, an explicit dt above the critical step,
+        An explicit dt above the critical step,
         blocks overlapping at the start, blocks touching without a joint law.
     """
 

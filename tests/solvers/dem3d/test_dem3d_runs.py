@@ -65,9 +65,10 @@ def test_cube_at_rest_has_the_static_overlap():
 
 
 def test_checkpoint_restore_is_bit_exact():
-    """A tumbling cube bouncing on a slab: checkpoint mid-run, restore into a fresh solver,
-    continue; every state array equals the uninterrupted run's bit for bit."""
-    blocks = _slab_and_cube(0.02, omega=(0.7, -0.3, 0.5), velocity=(0.3, 0.1, 0.0))
+    """A tumbling cube bouncing and sliding on a slab: checkpoint mid-run, restore into a fresh
+    solver, continue (through Verlet pair rebuilds); every state array equals the uninterrupted
+    run's bit for bit."""
+    blocks = _slab_and_cube(0.02, omega=(0.7, -0.3, 0.5), velocity=(3.0, 1.0, 0.0))
     m = model3d(blocks, duration=0.2)
     a = Dem3dSolver(m)
     assert a.advance(0.1) == codes.OK
@@ -76,7 +77,8 @@ def test_checkpoint_restore_is_bit_exact():
     b = Dem3dSolver(model3d(blocks, duration=0.2))
     b.restore_state(ck)
     assert b.advance(0.2) == codes.OK
-    assert a.steps == b.steps and int(a.isim[1]) > 0
+    assert a.steps == b.steps and int(a.isim[5]) > 0  # it touched the slab
+    assert int(a.isim[4]) > int(ck["isim"][4]) > 0  # pair rebuilds before and after the pause
     for name in ("pos", "vel", "mom", "vmid", "acc"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     nc = int(a.isim[1])
@@ -98,13 +100,26 @@ def test_pause_does_not_change_the_result():
 def test_refusals():
     with pytest.raises(SceneError, match="dt"):
         Dem3dSolver(model3d(_slab_and_cube(0.1), dt=1.0))
+    with pytest.raises(SceneError, match="overlap"):
+        Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+
+
+def test_shared_laws_run_in_3d():
+    """The shared laws take the 3D shear vector (laws/shear.py): a bilinear Coulomb joint with
+    one line (no transition) is the Coulomb joint — a cube spinning and sliding on the slab
+    follows the same path to 1e-12 m."""
+    blocks = _slab_and_cube(0.0, omega=(0.0, 0.0, 2.0), velocity=(1.0, 0.5, 0.0))
     bl = rockdem.Joint(
         name="bl", law="bilinear-coulomb", params=dict(kn=1e9, ks=1e9, friction=30.0)
     )
-    with pytest.raises(SceneError, match="'bl' does not run in 3D"):
-        Dem3dSolver(model3d(_slab_and_cube(0.1), joints=[bl]))
-    with pytest.raises(SceneError, match="overlap"):
-        Dem3dSolver(model3d(_slab_and_cube(-0.01)))
+    runs = []
+    for joints in (None, [bl]):
+        s = Dem3dSolver(model3d(blocks, joints=joints, duration=0.2))
+        assert s.advance(0.2) == codes.OK
+        runs.append(s)
+    a, b = runs
+    assert np.abs(a.pos - b.pos).max() < 1e-12
+    assert np.linalg.norm(a.pos[1, :2]) > 0.05 and a.energy()["friction_dissipated"] > 0
 
 
 def test_oblique_impact_conserves_momentum():
