@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 import rockdem
+from rockdem.core.codes import EQUILIBRIUM
 from rockdem.core.errors import SceneError
 from rockdem.model.model import build_model
 from rockdem.scene import Bond, Mesh
 from rockdem.solvers.accuracy import assess
 from rockdem.solvers.dem.driver import DemSolver
-from rockdem.core.codes import EQUILIBRIUM
 from rockdem.solvers.rbsm import kernels as RK
 from rockdem.solvers.rbsm.cells import DemBonds
 from rockdem.solvers.rbsm.driver import RbsmSolver
