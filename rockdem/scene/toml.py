@@ -61,6 +61,36 @@ def scene_from_dict(
     return scene.validate(recheck=False)  # its errors carry scene.source; tables just built
 
 
+def _refuse_distributions(data: dict) -> None:
+    """A value given as a distribution (``{dist = ...}``, rockdem.ensembles) has no single run:
+    say so, naming where it is, before any table would call it "not a number"."""
+
+    def walk(value, where):
+        if isinstance(value, dict):
+            if "dist" in value:
+                raise SceneError(
+                    f"{where} is a distribution ({value['dist']!r}); `rockdem run` needs a "
+                    "number: give one, or run the scene with "
+                    "`rockdem ensemble FILE --samples N --out DIR` (docs/ensembles.md)"
+                )
+            for k, v in value.items():
+                walk(v, f"{where}.{k}")
+        elif isinstance(value, list):
+            for i, v in enumerate(value):
+                walk(v, f"{where}[{i}]")
+
+    for key, value in data.items():
+        if isinstance(value, list):
+            for i, table in enumerate(value):
+                name = table.get("name") if isinstance(table, dict) else None
+                label = f"[[{key}]] {name!r}:" if name else f"[[{key}]] #{i + 1}:"
+                for k, v in table.items() if isinstance(table, dict) else ():
+                    walk(v, f"{label} key '{k}'")
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"[{key}] key '{k}'")
+
+
 def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False) -> Scene:
     if not isinstance(data, dict):
         raise SceneError(f"a scene must be a table of tables, got {type(data).__name__}")
@@ -71,11 +101,17 @@ def _scene_from_dict(data: dict, source: str | None, allow_outside: bool = False
         elif key in _TABLES:
             if not isinstance(value, dict):
                 raise SceneError(f"'{key}' must be a table, written [{key}]")
+        elif key == "ensemble":
+            raise SceneError(
+                "[ensemble] describes an ensemble of realisations; run it with "
+                "`rockdem ensemble FILE --samples N --out DIR` (docs/ensembles.md)"
+            )
         else:
             accepted = ", ".join(
                 [f"[{t}]" for t in sorted(_TABLES)] + [f"[[{t}]]" for t in sorted(_ARRAY_TABLES)]
             )
             raise SceneError(f"unknown table or key '{key}'; accepted: {accepted}")
+    _refuse_distributions(data)
     if "solver" not in data:
         raise SceneError("missing required table [solver] (method, duration)")
     # [scene] dim = 3 builds the 3D tables (rockdem.scene.scene3d); keys and tables of the
