@@ -72,7 +72,10 @@ def test_case_runs_quick_form(path, tmp_path):
     assert abs(summary["energy"]["relative_residual"]) < 1e-2
     times, names, cols = read_history_csv(tmp_path / "history.csv")
     np.testing.assert_allclose(times, [0.0, 0.01, 0.02, 0.03, 0.04, 0.05], atol=1e-12)
-    assert list(cols)[:6] == ["x", "y", "rotation", "vx", "vy", "omega"]
+    if scene.scene.dim == 3:  # docs/scene-format.md, 3D outputs
+        assert list(cols)[:13] == "x y z qw qx qy qz vx vy vz wx wy wz".split()
+    else:
+        assert list(cols)[:6] == ["x", "y", "rotation", "vx", "vy", "omega"]
     assert names == result.history.names
 
 
