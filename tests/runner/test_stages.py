@@ -417,7 +417,9 @@ def test_sigkill_in_stage_2_then_resume_is_byte_identical(tmp_path):
             assert proc.poll() is None, proc.stderr.read().decode()
             assert time.monotonic() < deadline, "no stage-2 checkpoint after 600 s"
             time.sleep(0.005)
-        delay = random.uniform(0.0, 0.2)
+        # Stage 2 takes ~0.2 s of wall time on an idle CI core: a kill up to 0.2 s after its
+        # first checkpoint could land after its last one (seen in CI: "finished" at the kill).
+        delay = random.uniform(0.0, 0.02)
         time.sleep(delay)
         assert proc.poll() is None, "the run finished before the kill"
         proc.send_signal(signal.SIGKILL)
