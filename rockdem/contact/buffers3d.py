@@ -43,9 +43,13 @@ PARALLEL_TOL = 1e-9
 
 def _unique_directions(dirs: np.ndarray) -> np.ndarray:
     """Indices of the first of each set of parallel (or anti-parallel) unit directions."""
+    # All pairwise |a × b|² at once (a piece has ~20 directions): one numpy call per piece
+    # instead of one per pair (the model build of a 1e4-block wall spent 13 s here).
+    cross = np.cross(dirs[:, None, :], dirs[None, :, :])
+    parallel = np.einsum("ijk,ijk->ij", cross, cross) <= PARALLEL_TOL * PARALLEL_TOL
     keep: list[int] = []
-    for i, d in enumerate(dirs):
-        if all(np.linalg.norm(np.cross(d, dirs[k])) > PARALLEL_TOL for k in keep):
+    for i in range(len(dirs)):
+        if not parallel[i, keep].any():
             keep.append(i)
     return np.array(keep, np.int64)
 
