@@ -29,7 +29,7 @@ import numpy as np
 from rockdem.core.codes import DRIVEN, FIXED, FREE
 from rockdem.core.errors import SceneError
 from rockdem.core.methods import METHODS
-from rockdem.geometry.blocks3d import Blocks3D, assemble_blocks3d
+from rockdem.geometry.blocks3d import assemble_blocks3d
 from rockdem.geometry.cutting3d import BONDED_BASE
 from rockdem.geometry.polyhedron import (
     PolyhedronGeometry,
@@ -40,8 +40,8 @@ from rockdem.model.model import (
     LOCAL_ORIGIN_BEYOND,
     ContactSettings,
     Model,
-    MotionTables,
     _joint_tables,
+    _motion_tables,
 )
 from rockdem.scene import Scene, with_source
 
@@ -143,36 +143,6 @@ def _geometries(scene: Scene):
         mats += [scene.domain.material] * len(d_geoms)
         kinds += [FIXED if n in scene.domain.fixed_blocks else FREE for n in names]
     return geoms, mats, kinds
-
-
-def _motion_tables3(scene: Scene, blocks: Blocks3D, velocity0: np.ndarray) -> MotionTables:
-    """Motion tables of the driven blocks: rows [t, x, y, z]; for acceleration tables the
-    velocity at each row time, integrated by the trapezoidal rule from the block's initial
-    velocity (the first row's acceleration holds from t = 0)."""
-    index = {name: k for k, name in enumerate(blocks.names)}
-    rows, offsets, idx, kinds, cum = [], [0], [], [], []
-    for b in scene.blocks:
-        if b.motion is None:
-            continue
-        k = index[b.name]
-        tab = np.asarray(b.motion.table, dtype=np.float64)
-        c = np.zeros((len(tab), 3))
-        if b.motion.kind == "acceleration":
-            c[0] = velocity0[k, :3] + tab[0, 1:] * tab[0, 0]
-            for r in range(1, len(tab)):
-                c[r] = c[r - 1] + 0.5 * (tab[r, 1:] + tab[r - 1, 1:]) * (tab[r, 0] - tab[r - 1, 0])
-        rows.append(tab)
-        cum.append(c)
-        offsets.append(offsets[-1] + len(tab))
-        idx.append(k)
-        kinds.append(0 if b.motion.kind == "acceleration" else 1)
-    return MotionTables(
-        block=np.asarray(idx, np.int64),
-        kind=np.asarray(kinds, np.int64),
-        offsets=np.asarray(offsets, np.int64),
-        table=np.concatenate(rows) if rows else np.zeros((1, 4)),
-        cumulative=np.concatenate(cum) if cum else np.zeros((1, 3)),
-    )
 
 
 def local_origin3d(scene: Scene) -> np.ndarray:
@@ -290,7 +260,7 @@ def _build_local_model3d(scene: Scene) -> Model:
         pair_joint=pair_joint,
         material_names=material_names,
         velocity0=velocity0,
-        motion=_motion_tables3(scene, blocks, velocity0),
+        motion=_motion_tables(scene, blocks, velocity0),
         gravity=gravity,
         contact=ContactSettings(rounding, margin, tolerance, scene.contact.max_initial_overlap),
         warnings=warnings,

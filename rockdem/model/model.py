@@ -33,7 +33,7 @@ from rockdem.scene import Scene, with_source
 
 @dataclass
 class MotionTables:
-    """Prescribed motions in CSR form (rows of [t, ax|vx, ay|vy]).
+    """Prescribed motions in CSR form (rows of [t, ax|vx, ay|vy] in 2D, [t, x, y, z] in 3D).
 
     block : (n_driven,) int64 ; kind : (n_driven,) int64 (0 acceleration, 1 velocity)
     offsets : (n_driven + 1,) int64 ; table : (n_rows, 3) float64
@@ -231,7 +231,12 @@ def _joint_tables(scene: Scene, material_names: list[str]):
     return [j.name for j in scene.joints], law_ids, params, pair_joint
 
 
-def _motion_tables(scene: Scene, blocks: Blocks, velocity0: np.ndarray) -> MotionTables:
+def _motion_tables(scene: Scene, blocks, velocity0: np.ndarray) -> MotionTables:
+    """Motion tables of the driven blocks, rows [t, one value per axis] (``blocks.dim`` axes:
+    2D and 3D); for acceleration tables the velocity at each row time, integrated by the
+    trapezoidal rule from the block's initial velocity (the first row's acceleration holds
+    from t = 0)."""
+    dim = blocks.dim
     index = {name: k for k, name in enumerate(blocks.names)}
     rows, offsets, idx, kinds = [], [0], [], []
     cum = []
@@ -240,9 +245,9 @@ def _motion_tables(scene: Scene, blocks: Blocks, velocity0: np.ndarray) -> Motio
             continue
         k = index[b.name]
         tab = np.asarray(b.motion.table, dtype=np.float64)
-        c = np.zeros((len(tab), 2))
+        c = np.zeros((len(tab), dim))
         if b.motion.kind == "acceleration":
-            v = velocity0[k, :2].copy()
+            v = velocity0[k, :dim].copy()
             # Before the first row the first acceleration holds (from t = 0).
             c[0] = v + tab[0, 1:] * tab[0, 0]
             for r in range(1, len(tab)):
@@ -256,8 +261,8 @@ def _motion_tables(scene: Scene, blocks: Blocks, velocity0: np.ndarray) -> Motio
         block=np.asarray(idx, np.int64),
         kind=np.asarray(kinds, np.int64),
         offsets=np.asarray(offsets, np.int64),
-        table=np.concatenate(rows) if rows else np.zeros((1, 3)),
-        cumulative=np.concatenate(cum) if cum else np.zeros((1, 2)),
+        table=np.concatenate(rows) if rows else np.zeros((1, dim + 1)),
+        cumulative=np.concatenate(cum) if cum else np.zeros((1, dim)),
     )
 
 
